@@ -1,0 +1,600 @@
+"""The mission configuration: one pydantic model tree, its YAML loader and its error messages.
+
+Every setting lander reads lives here, with its unit in its name and physically sensible bounds.
+Files a mission refers to (a pad file, a camera calibration) are resolved relative to the mission
+file and inlined by :func:`load_mission` before validation, so the models themselves do no I/O.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from enum import StrEnum
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+PositiveFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+NonNegFloat = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+Vec3 = tuple[FiniteFloat, FiniteFloat, FiniteFloat]
+Vec2 = tuple[FiniteFloat, FiniteFloat]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+# ---------------------------------------------------------------------------------------------
+# Landing pad
+
+
+class MarkerConfig(_Model):
+    """One square ArUco marker on the pad."""
+
+    id: Annotated[int, Field(ge=0)]
+    side_m: Annotated[float, Field(gt=0.0, le=5.0, description="black square side length")]
+    center_xy_m: Vec2 = Field(description="marker centre in the pad frame (x right, y up on the print)")
+    yaw_deg: Annotated[float, Field(ge=-180.0, le=180.0)] = 0.0
+
+
+def _thesis_markers() -> list[MarkerConfig]:
+    # Castelo 2021, section 4.3 and eq. 4.2 (offsets negated: eq. 4.2 is marker→centre).
+    return [
+        MarkerConfig(id=55, side_m=0.0599, center_xy_m=(0.06175, -0.06175)),
+        MarkerConfig(id=168, side_m=0.0840, center_xy_m=(0.0738, -0.1367)),
+        MarkerConfig(id=227, side_m=0.1470, center_xy_m=(-0.0735, -0.1053)),
+        MarkerConfig(id=946, side_m=0.2069, center_xy_m=(0.0, 0.10345)),
+    ]
+
+
+ARUCO_DICTIONARIES = (
+    "DICT_4X4_50 DICT_4X4_100 DICT_4X4_250 DICT_4X4_1000 DICT_5X5_50 DICT_5X5_100 DICT_5X5_250 "
+    "DICT_5X5_1000 DICT_6X6_50 DICT_6X6_100 DICT_6X6_250 DICT_6X6_1000 DICT_7X7_50 DICT_7X7_100 "
+    "DICT_7X7_250 DICT_7X7_1000 DICT_ARUCO_ORIGINAL DICT_APRILTAG_16h5 DICT_APRILTAG_25h9 "
+    "DICT_APRILTAG_36h10 DICT_APRILTAG_36h11"
+).split()
+_DICT_SIZES = {"50": 50, "100": 100, "250": 250, "1000": 1000, "ORIGINAL": 1024}
+
+
+class PadConfig(_Model):
+    """The marker layout printed on the robot's roof."""
+
+    name: str = "thesis"
+    dictionary: str = "DICT_4X4_1000"
+    markers: list[MarkerConfig] = Field(default_factory=_thesis_markers, min_length=1)
+    print_margin_m: NonNegFloat = Field(0.05, description="white border around the layout when printed")
+
+    @field_validator("dictionary")
+    @classmethod
+    def _known_dictionary(cls, value: str) -> str:
+        if value not in ARUCO_DICTIONARIES:
+            raise ValueError(f"unknown ArUco dictionary {value!r}; one of: {', '.join(ARUCO_DICTIONARIES)}")
+        return value
+
+    @model_validator(mode="after")
+    def _layout_is_sane(self) -> PadConfig:
+        ids = [m.id for m in self.markers]
+        if len(set(ids)) != len(ids):
+            raise ValueError(f"marker ids must be unique, got {ids}")
+        size = _DICT_SIZES.get(self.dictionary.rsplit("_", 1)[-1])
+        for m in self.markers:
+            if size is not None and m.id >= size:
+                raise ValueError(f"marker id {m.id} does not exist in {self.dictionary} (ids 0..{size - 1})")
+        for i, a in enumerate(self.markers):
+            for b in self.markers[i + 1 :]:
+                gap = math.dist(a.center_xy_m, b.center_xy_m)
+                # Circumscribed circles only overlap-check loosely: rotated markers are allowed.
+                if gap < (a.side_m + b.side_m) / 2.0 * 0.999 and a.yaw_deg == b.yaw_deg == 0.0:
+                    dx = abs(a.center_xy_m[0] - b.center_xy_m[0])
+                    dy = abs(a.center_xy_m[1] - b.center_xy_m[1])
+                    half = (a.side_m + b.side_m) / 2.0
+                    if dx < half * 0.999 and dy < half * 0.999:
+                        raise ValueError(f"markers {a.id} and {b.id} overlap")
+        return self
+
+
+# ---------------------------------------------------------------------------------------------
+# Camera
+
+
+class IntrinsicsConfig(_Model):
+    """Pinhole intrinsics in pixels plus OpenCV distortion coefficients."""
+
+    width_px: Annotated[int, Field(gt=0, le=20000)]
+    height_px: Annotated[int, Field(gt=0, le=20000)]
+    fx_px: PositiveFloat
+    fy_px: PositiveFloat
+    cx_px: FiniteFloat
+    cy_px: FiniteFloat
+    distortion: list[FiniteFloat] = Field(default_factory=list, description="k1 k2 p1 p2 [k3 ...] (OpenCV)")
+
+    @field_validator("distortion")
+    @classmethod
+    def _distortion_length(cls, value: list[float]) -> list[float]:
+        if len(value) not in (0, 4, 5, 8, 12, 14):
+            raise ValueError(f"OpenCV takes 0, 4, 5, 8, 12 or 14 distortion coefficients, got {len(value)}")
+        return value
+
+    @model_validator(mode="after")
+    def _principal_point_inside(self) -> IntrinsicsConfig:
+        if not (0.0 <= self.cx_px <= self.width_px and 0.0 <= self.cy_px <= self.height_px):
+            raise ValueError(
+                f"principal point ({self.cx_px}, {self.cy_px}) lies outside the "
+                f"{self.width_px}x{self.height_px} image"
+            )
+        return self
+
+
+def _default_intrinsics() -> IntrinsicsConfig:
+    # A RealSense-like colour camera at 848x480 (about 69°x43° field of view), as in the thesis.
+    return IntrinsicsConfig(width_px=848, height_px=480, fx_px=615.0, fy_px=615.0, cx_px=424.0, cy_px=240.0)
+
+
+class MountConfig(_Model):
+    """Body→camera extrinsics. Default: the thesis's camera 0.07 m ahead of centre, looking down."""
+
+    position_frd_m: Vec3 = (0.07, 0.0, 0.0)
+    tilt_rpy_deg: Vec3 = Field(
+        (0.0, 0.0, 0.0),
+        description="rotation about body axes away from 'straight down, image top to the nose'",
+    )
+
+    @field_validator("tilt_rpy_deg")
+    @classmethod
+    def _bounded(cls, value: tuple[float, float, float]) -> tuple[float, float, float]:
+        if any(abs(a) > 180.0 for a in value):
+            raise ValueError("each tilt angle must be within ±180°")
+        return value
+
+
+class CameraConfig(_Model):
+    """The downward camera: intrinsics (inline, or from ``calibration_file``), mount and source."""
+
+    intrinsics: IntrinsicsConfig = Field(default_factory=_default_intrinsics)
+    calibration_file: str | None = Field(
+        None, description="OpenCV YAML or ROS camera_info YAML; replaces `intrinsics` when given"
+    )
+    mount: MountConfig = Field(default_factory=MountConfig)
+    frame_rate_hz: Annotated[float, Field(gt=0.0, le=1000.0)] = 30.0
+    source: str = Field("sim", description="'sim', a device index, /dev/videoN, a video file or a GStreamer pipeline")
+
+
+# ---------------------------------------------------------------------------------------------
+# Perception, estimation, control, state machine
+
+
+class PerceptionConfig(_Model):
+    adaptive_window_px: Annotated[int, Field(ge=3, le=99)] = 15
+    min_marker_perimeter_rate: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.02
+    corner_refinement: Literal["none", "subpix", "contour", "edges"] = "edges"
+    max_reprojection_error_px: PositiveFloat = 2.5
+    min_pose_marker_px: NonNegFloat = Field(13.0, description="markers smaller than this join the PnP only alone")
+    pixel_noise_floor_px: PositiveFloat = Field(0.3, description="minimum corner noise assumed in covariance")
+    max_flip_error_ratio: Annotated[float, Field(ge=1.0)] = Field(
+        3.0, description="a flip candidate is kept while its error is within this ratio of the best"
+    )
+
+    @field_validator("adaptive_window_px")
+    @classmethod
+    def _odd(cls, value: int) -> int:
+        if value % 2 == 0:
+            raise ValueError("the adaptive-threshold window must be odd")
+        return value
+
+
+class EstimatorConfig(_Model):
+    process_accel_std_mps2: PositiveFloat = 1.5
+    vertical_accel_std_mps2: PositiveFloat = 0.2
+    predict_timeout_s: PositiveFloat = 1.5
+    gate_chi2: PositiveFloat = Field(16.27, description="Mahalanobis² gate (3 dof; 16.27 ≈ 99.9 %)")
+    reset_after_rejects: Annotated[int, Field(ge=1)] = 5
+    initial_velocity_std_mps: PositiveFloat = 3.0
+    measurement_std_floor_m: PositiveFloat = 0.01
+
+
+class PidConfig(_Model):
+    """Per-axis PID on the horizontal position error; output is a velocity (m/s)."""
+
+    kp_per_s: NonNegFloat = 1.2
+    ki_per_s2: NonNegFloat = 0.15
+    kd: Annotated[float, Field(ge=0.0, allow_inf_nan=False, description="dimensionless ((m/s) per (m/s))")] = 0.05
+    integral_limit_mps: NonNegFloat = 1.0
+    output_limit_mps: PositiveFloat = 4.0
+
+
+class ControllerConfig(_Model):
+    horizontal: PidConfig = Field(default_factory=PidConfig)
+    max_horizontal_speed_mps: Annotated[float, Field(gt=0.0, le=30.0)] = 9.0
+    max_setpoint_accel_mps2: Annotated[float, Field(gt=0.0, le=30.0)] = 6.0
+    lead_time_s: NonNegFloat = Field(0.25, description="aim this far ahead of the estimated pad motion")
+    descent_speed_far_mps: Annotated[float, Field(gt=0.0, le=5.0)] = 0.8
+    descent_speed_near_mps: Annotated[float, Field(gt=0.0, le=5.0)] = 1.1
+    descent_cone_ratio: Annotated[float, Field(gt=0.0, le=5.0)] = Field(
+        0.35, description="horizontal error allowed per metre of height for descending"
+    )
+    descent_cone_min_m: PositiveFloat = 0.12
+    commit_height_m: PositiveFloat = Field(0.70, description="thesis gate: height over pad to commit")
+    commit_radius_m: PositiveFloat = Field(0.10, description="thesis gate: horizontal alignment to commit")
+    commit_speed_mps: Annotated[float, Field(gt=0.0, le=5.0)] = 1.2
+    pad_radius_m: PositiveFloat = Field(0.15, description="predicted miss allowed at touchdown")
+    max_climb_speed_mps: Annotated[float, Field(gt=0.0, le=10.0)] = 2.0
+    max_descent_speed_mps: Annotated[float, Field(gt=0.0, le=10.0)] = 2.0
+    altitude_kp_per_s: PositiveFloat = 1.0
+    waypoint_kp_per_s: PositiveFloat = 0.8
+    yaw_align: bool = False
+    yaw_kp_per_s: PositiveFloat = 1.0
+    max_yaw_rate_deg_s: Annotated[float, Field(gt=0.0, le=360.0)] = 45.0
+
+    @model_validator(mode="after")
+    def _consistent(self) -> ControllerConfig:
+        if self.commit_radius_m > self.pad_radius_m:
+            raise ValueError("commit_radius_m must not exceed pad_radius_m")
+        return self
+
+
+class AbortAction(StrEnum):
+    LAND = "land"
+    HOLD = "hold"
+
+
+class FsmConfig(_Model):
+    search_altitude_m: Annotated[float, Field(gt=0.5, le=120.0)] = 6.0
+    search_waypoint_ned_m: Vec2 = (0.0, 0.0)
+    waypoint_radius_m: PositiveFloat = 0.5
+    takeoff_tolerance_m: PositiveFloat = 0.3
+    lost_timeout_s: PositiveFloat = Field(1.5, description="predict through a dropout this long, then climb")
+    max_retries: Annotated[int, Field(ge=0, le=100)] = 3
+    abort_action: AbortAction = AbortAction.LAND
+    battery_abort_fraction: Annotated[float, Field(ge=0.0, le=1.0)] = 0.15
+    geofence_radius_m: PositiveFloat = 60.0
+    geofence_max_altitude_m: PositiveFloat = 30.0
+    mission_timeout_s: PositiveFloat = 180.0
+    search_timeout_s: PositiveFloat = 60.0
+    fresh_fix_max_age_s: PositiveFloat = Field(0.25, description="descend only on a detection this recent")
+    disarm_delay_s: NonNegFloat = 0.5
+    go_around_climb_m: PositiveFloat = 1.0
+
+
+# ---------------------------------------------------------------------------------------------
+# Simulation
+
+
+class UgvPath(StrEnum):
+    STATIONARY = "stationary"
+    STRAIGHT = "straight"
+    CIRCLE = "circle"
+    FIGURE8 = "figure8"
+    STOP_AND_GO = "stop_and_go"
+
+
+class SimUavConfig(_Model):
+    start_ned_m: Vec3 = (0.0, 0.0, -6.0)
+    start_yaw_deg: Annotated[float, Field(ge=-180.0, le=180.0)] = 0.0
+    mass_kg: PositiveFloat = 1.5
+    max_tilt_deg: Annotated[float, Field(gt=0.0, le=80.0)] = 35.0
+    max_accel_horizontal_mps2: PositiveFloat = 5.0
+    max_accel_up_mps2: PositiveFloat = 4.0
+    max_accel_down_mps2: PositiveFloat = 3.0
+    attitude_time_constant_s: PositiveFloat = 0.08
+    velocity_p_per_s: PositiveFloat = 1.8  # PX4 MPC_XY_VEL_P_ACC
+    velocity_i_per_s2: NonNegFloat = 0.4  # PX4 MPC_XY_VEL_I_ACC
+    velocity_d: NonNegFloat = 0.2  # PX4 MPC_XY_VEL_D_ACC
+    vertical_p_per_s: PositiveFloat = 4.0  # PX4 MPC_Z_VEL_P_ACC
+    vertical_i_per_s2: NonNegFloat = 2.0
+    drag_per_s: NonNegFloat = Field(0.25, description="linear drag on airspeed, per second")
+    leg_height_m: NonNegFloat = Field(0.10, description="body centre to feet")
+
+
+class SimUgvConfig(_Model):
+    start_ned_m: Vec2 = (0.0, 0.0)
+    heading_deg: Annotated[float, Field(ge=-360.0, le=360.0)] = 0.0
+    speed_mps: Annotated[float, Field(ge=0.0, le=20.0)] = 0.0
+    path: UgvPath = UgvPath.STATIONARY
+    roof_height_m: NonNegFloat = 0.28
+    circle_radius_m: PositiveFloat = 4.0
+    stop_go_period_s: PositiveFloat = 6.0
+    accel_mps2: PositiveFloat = Field(1.5, description="used for stop-and-go speed changes")
+    start_delay_s: NonNegFloat = 0.0
+
+
+class SimWindConfig(_Model):
+    mean_ned_mps: Vec3 = (0.0, 0.0, 0.0)
+    gust_mps: NonNegFloat = Field(0.0, description="standard deviation of the gust (Gauss-Markov) speed")
+    gust_time_constant_s: PositiveFloat = 2.0
+
+
+class SimCameraConfig(_Model):
+    latency_s: NonNegFloat = Field(0.04, description="capture to detection available")
+    noise_std: NonNegFloat = Field(3.0, description="pixel noise, grey levels")
+    motion_blur: bool = True
+    ground_texture: bool = True
+
+
+class SimTelemetryConfig(_Model):
+    rate_hz: Annotated[float, Field(gt=0.0, le=1000.0)] = 50.0
+    position_noise_m: NonNegFloat = 0.02
+    velocity_noise_mps: NonNegFloat = 0.03
+    drift_mps: NonNegFloat = Field(0.01, description="random-walk rate of the position drift")
+    attitude_noise_deg: NonNegFloat = 0.2
+
+
+class SimFaultsConfig(_Model):
+    frame_drop_prob: Annotated[float, Field(ge=0.0, le=1.0)] = 0.0
+    extra_latency_s: NonNegFloat = 0.0
+    camera_freeze_at_s: NonNegFloat | None = None
+    camera_freeze_for_s: NonNegFloat = 0.0
+    battery_drain_per_s: Annotated[float, Field(ge=0.0, le=1.0)] = 0.0005
+
+
+class SimConfig(_Model):
+    seed: Annotated[int, Field(ge=0)] = 0
+    physics_rate_hz: Annotated[float, Field(ge=50.0, le=2000.0)] = 120.0
+    timeout_s: PositiveFloat = 120.0
+    uav: SimUavConfig = Field(default_factory=SimUavConfig)
+    ugv: SimUgvConfig = Field(default_factory=SimUgvConfig)
+    wind: SimWindConfig = Field(default_factory=SimWindConfig)
+    camera: SimCameraConfig = Field(default_factory=SimCameraConfig)
+    telemetry: SimTelemetryConfig = Field(default_factory=SimTelemetryConfig)
+    faults: SimFaultsConfig = Field(default_factory=SimFaultsConfig)
+    landed_radius_m: PositiveFloat = 0.20
+    landed_max_horizontal_speed_mps: PositiveFloat = 0.5
+    landed_max_vertical_speed_mps: PositiveFloat = 1.5
+
+
+# ---------------------------------------------------------------------------------------------
+# Connection, recording, the mission
+
+
+class ConnectionConfig(_Model):
+    url: str = "udpin://0.0.0.0:14540"
+    ready_timeout_s: PositiveFloat = 60.0
+    setpoint_rate_hz: Annotated[float, Field(ge=20.0, le=200.0)] = 30.0
+
+    @field_validator("url")
+    @classmethod
+    def _scheme(cls, value: str) -> str:
+        if not value.startswith(("udpin://", "udpout://", "udp://", "tcpin://", "tcpout://", "tcp://", "serial://")):
+            raise ValueError("connection url must start with udpin://, udpout://, tcpin://, tcpout:// or serial://")
+        return value
+
+
+class RecordingConfig(_Model):
+    enabled: bool = True
+    directory: str = "runs"
+    jpeg_quality: Annotated[int, Field(ge=1, le=100)] = 80
+    frame_every_n: Annotated[int, Field(ge=1)] = 1
+    lossless_frames: bool = False
+
+
+class MissionConfig(_Model):
+    """A whole mission: everything `lander` needs to fly (or simulate) one landing."""
+
+    name: str = "mission"
+    connection: ConnectionConfig = Field(default_factory=ConnectionConfig)
+    camera: CameraConfig = Field(default_factory=CameraConfig)
+    pad: PadConfig = Field(default_factory=PadConfig)
+    perception: PerceptionConfig = Field(default_factory=PerceptionConfig)
+    estimator: EstimatorConfig = Field(default_factory=EstimatorConfig)
+    controller: ControllerConfig = Field(default_factory=ControllerConfig)
+    fsm: FsmConfig = Field(default_factory=FsmConfig)
+    sim: SimConfig | None = None
+    recording: RecordingConfig = Field(default_factory=RecordingConfig)
+
+
+# ---------------------------------------------------------------------------------------------
+# Loading, with messages a person understands
+
+
+@dataclass(frozen=True, slots=True)
+class ConfigIssue:
+    path: str
+    line: int | None
+    message: str
+    file: str
+
+    def __str__(self) -> str:
+        where = f"{self.file}:{self.line}" if self.line is not None else self.file
+        return f"{where}: {self.path}: {self.message}" if self.path else f"{where}: {self.message}"
+
+
+class ConfigError(Exception):
+    """A mission (or pad, or calibration) file that cannot be used; carries every problem found."""
+
+    def __init__(self, issues: Sequence[ConfigIssue]) -> None:
+        self.issues = list(issues)
+        super().__init__("\n".join(str(i) for i in self.issues))
+
+
+def _node_at(node: yaml.Node | None, loc: Sequence[str | int]) -> yaml.Node | None:
+    """The deepest YAML node along ``loc`` (for its line number)."""
+    for key in loc:
+        if isinstance(node, yaml.MappingNode):
+            nxt = next((v for k, v in node.value if isinstance(k, yaml.ScalarNode) and k.value == str(key)), None)
+            if nxt is None:
+                # an unknown key: point at the key itself
+                knode = next((k for k, _ in node.value if isinstance(k, yaml.ScalarNode) and k.value == str(key)), None)
+                return knode or node
+            node = nxt
+        elif isinstance(node, yaml.SequenceNode) and isinstance(key, int) and key < len(node.value):
+            node = node.value[key]
+        else:
+            return node
+    return node
+
+
+def _read_yaml(path: Path, what: str) -> tuple[Any, yaml.Node | None]:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError([ConfigIssue("", None, f"{what} not found", str(path))]) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError([ConfigIssue("", None, f"cannot read {what}: {exc}", str(path))]) from None
+    try:
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        line = mark.line + 1 if mark is not None else None
+        problem = getattr(exc, "problem", None) or str(exc)
+        raise ConfigError([ConfigIssue("", line, f"not valid YAML: {problem}", str(path))]) from None
+    return data, node
+
+
+def _format_error(err: Any) -> str:
+    msg = str(err["msg"])
+    kind = err["type"]
+    if kind == "extra_forbidden":
+        return "unknown key (check the spelling; `lander config schema` lists every key)"
+    if kind == "missing":
+        return "required key is missing"
+    if msg.startswith("Value error, "):
+        msg = msg[len("Value error, ") :]
+    if "input" in err and kind not in ("model_type", "dict_type"):
+        value = err["input"]
+        if isinstance(value, str | int | float | bool) or value is None:
+            msg += f" (got {value!r})"
+    return msg
+
+
+def _dotted(loc: Sequence[str | int]) -> str:
+    out = ""
+    for part in loc:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out
+
+
+def _validate(model: type[_Model], data: Any, node: yaml.Node | None, file: str, prefix: Sequence[str | int] = ()) -> Any:
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        issues = []
+        for err in exc.errors():
+            loc = [p for p in err["loc"] if not (isinstance(p, str) and p.startswith("function-"))]
+            target = _node_at(node, loc)
+            line = target.start_mark.line + 1 if target is not None else None
+            issues.append(ConfigIssue(_dotted([*prefix, *loc]), line, _format_error(err), file))
+        raise ConfigError(issues) from None
+
+
+def load_pad(path: str | Path) -> PadConfig:
+    """Load a pad file (the ``pad:`` section on its own)."""
+    p = Path(path)
+    data, node = _read_yaml(p, "pad file")
+    if not isinstance(data, dict):
+        raise ConfigError([ConfigIssue("", 1, "a pad file must be a mapping", str(p))])
+    pad: PadConfig = _validate(PadConfig, data, node, str(p))
+    return pad
+
+
+def load_calibration(path: str | Path) -> IntrinsicsConfig:
+    """Intrinsics from an OpenCV calibration YAML (``cv::FileStorage``) or a ROS ``camera_info`` YAML."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError([ConfigIssue("", None, "calibration file not found", str(p))])
+    text = p.read_text(encoding="utf-8", errors="replace")
+    if text.lstrip().startswith("%YAML:1.0") or "!!opencv-matrix" in text:
+        return _load_opencv_calibration(p)
+    data, node = _read_yaml(p, "calibration file")
+    if not isinstance(data, dict) or "camera_matrix" not in data:
+        raise ConfigError([ConfigIssue("", 1, "neither an OpenCV nor a ROS camera_info calibration", str(p))])
+    try:
+        k = [float(v) for v in data["camera_matrix"]["data"]]
+        dist = [float(v) for v in (data.get("distortion_coefficients") or {}).get("data", [])]
+        raw = {
+            "width_px": int(data["image_width"]),
+            "height_px": int(data["image_height"]),
+            "fx_px": k[0],
+            "fy_px": k[4],
+            "cx_px": k[2],
+            "cy_px": k[5],
+            "distortion": dist,
+        }
+    except (KeyError, IndexError, TypeError, ValueError) as exc:
+        raise ConfigError([ConfigIssue("", None, f"incomplete ROS camera_info calibration: {exc}", str(p))]) from None
+    intr: IntrinsicsConfig = _validate(IntrinsicsConfig, raw, None, str(p))
+    return intr
+
+
+def _load_opencv_calibration(p: Path) -> IntrinsicsConfig:
+    import cv2  # local: config loading otherwise needs no OpenCV
+
+    fs = cv2.FileStorage(str(p), cv2.FILE_STORAGE_READ)
+    try:
+        if not fs.isOpened():
+            raise ConfigError([ConfigIssue("", None, "OpenCV cannot parse this calibration file", str(p))])
+        k = fs.getNode("camera_matrix").mat()
+        d = fs.getNode("distortion_coefficients").mat()
+        w = fs.getNode("image_width").real()
+        h = fs.getNode("image_height").real()
+    finally:
+        fs.release()
+    if k is None or k.shape != (3, 3) or not w or not h:
+        raise ConfigError(
+            [ConfigIssue("", None, "needs camera_matrix (3x3), image_width and image_height", str(p))]
+        )
+    raw = {
+        "width_px": int(w),
+        "height_px": int(h),
+        "fx_px": float(k[0, 0]),
+        "fy_px": float(k[1, 1]),
+        "cx_px": float(k[0, 2]),
+        "cy_px": float(k[1, 2]),
+        "distortion": [] if d is None else [float(v) for v in d.ravel()],
+    }
+    intr: IntrinsicsConfig = _validate(IntrinsicsConfig, raw, None, str(p))
+    return intr
+
+
+def _line_of(node: yaml.Node | None, loc: Sequence[str | int]) -> int | None:
+    target = _node_at(node, loc)
+    return target.start_mark.line + 1 if target is not None else None
+
+
+def load_mission(path: str | Path) -> MissionConfig:
+    """Load and validate a mission file; raise :class:`ConfigError` listing every problem."""
+    p = Path(path)
+    data, node = _read_yaml(p, "mission file")
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError([ConfigIssue("", 1, "a mission file must be a mapping of sections", str(p))])
+    base = p.parent
+    issues: list[ConfigIssue] = []
+    pad = data.get("pad")
+    if isinstance(pad, str):
+        try:
+            data["pad"] = load_pad(base / pad).model_dump(mode="json")
+        except ConfigError as exc:
+            issues += [ConfigIssue("pad", _line_of(node, ["pad"]), str(i), str(p)) for i in exc.issues]
+    camera = data.get("camera")
+    if isinstance(camera, dict) and isinstance(camera.get("calibration_file"), str):
+        if "intrinsics" in camera:
+            issues.append(
+                ConfigIssue(
+                    "camera",
+                    _line_of(node, ["camera", "calibration_file"]),
+                    "give either `intrinsics` or `calibration_file`, not both",
+                    str(p),
+                )
+            )
+        else:
+            try:
+                camera["intrinsics"] = load_calibration(base / camera["calibration_file"]).model_dump(mode="json")
+            except ConfigError as exc:
+                line = _line_of(node, ["camera", "calibration_file"])
+                issues += [ConfigIssue("camera.calibration_file", line, str(i), str(p)) for i in exc.issues]
+    try:
+        mission: MissionConfig = _validate(MissionConfig, data, node, str(p))
+    except ConfigError as exc:
+        issues += exc.issues
+    if issues:
+        raise ConfigError(issues)
+    return mission
+
+
+def mission_schema() -> dict[str, Any]:
+    return MissionConfig.model_json_schema()

@@ -1,0 +1,134 @@
+"""Every coordinate frame of lander and every conversion between them.
+
+Frames (all right-handed, metres and radians unless a name says otherwise):
+
+* ``ned``  — world, North-East-Down, as PX4 and MAVSDK report local position.
+* ``frd``  — vehicle body, Forward-Right-Down, origin at the vehicle centre.
+* ``cam``  — camera optical frame as OpenCV uses it: x right in the image, y down, z along the
+  optical axis (out of the lens).
+* ``pad``  — the landing pad: origin at the pad centre, x right and y up on the printed pad
+  (y is the robot's forward), z out of the pad's face (up, when the pad lies on a roof).
+
+Naming: ``rot_a_b`` is the rotation matrix taking a vector expressed in frame b to frame a, so
+``v_a = rot_a_b @ v_b``.  Attitude is roll, pitch, yaw of ``frd`` relative to ``ned`` (ZYX order,
+as MAVLink ATTITUDE reports it).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+Vec = NDArray[np.float64]
+Mat = NDArray[np.float64]
+
+# A camera looking straight down with the image top towards the vehicle's nose: image x is body
+# right, image y is body backward, the optical axis is body down.  Columns are cam axes in frd.
+ROT_FRD_CAM_DOWN: Mat = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+
+
+def rot_x(angle_rad: float) -> Mat:
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def rot_y(angle_rad: float) -> Mat:
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def rot_z(angle_rad: float) -> Mat:
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def rot_from_rpy(roll_rad: float, pitch_rad: float, yaw_rad: float) -> Mat:
+    """ZYX (yaw, then pitch, then roll) rotation: body→parent for aerospace Euler angles."""
+    return rot_z(yaw_rad) @ rot_y(pitch_rad) @ rot_x(roll_rad)
+
+
+def rpy_from_rot(rot: Mat) -> tuple[float, float, float]:
+    """Inverse of :func:`rot_from_rpy` (pitch limited to ±90°)."""
+    pitch = -math.asin(max(-1.0, min(1.0, float(rot[2, 0]))))
+    roll = math.atan2(float(rot[2, 1]), float(rot[2, 2]))
+    yaw = math.atan2(float(rot[1, 0]), float(rot[0, 0]))
+    return roll, pitch, yaw
+
+
+def rot_from_quaternion(w: float, x: float, y: float, z: float) -> Mat:
+    """Rotation matrix of a unit quaternion (Hamilton, scalar first, as MAVLink sends it)."""
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    if n == 0.0 or not math.isfinite(n):
+        raise ValueError("quaternion has zero or non-finite norm")
+    w, x, y, z = w / n, x / n, y / n, z / n
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def wrap_angle_rad(angle_rad: float) -> float:
+    """Wrap to [-π, π)."""
+    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@dataclass(frozen=True, slots=True)
+class Attitude:
+    """Vehicle attitude: body FRD relative to NED, radians."""
+
+    roll_rad: float = 0.0
+    pitch_rad: float = 0.0
+    yaw_rad: float = 0.0
+
+    def rot_ned_frd(self) -> Mat:
+        return rot_from_rpy(self.roll_rad, self.pitch_rad, self.yaw_rad)
+
+
+@dataclass(frozen=True, slots=True)
+class CameraMount:
+    """Where the camera sits on the body: its optical centre in FRD and its orientation."""
+
+    position_frd_m: tuple[float, float, float] = (0.07, 0.0, 0.0)
+    rot_frd_cam: Mat = field(default_factory=ROT_FRD_CAM_DOWN.copy)
+
+    @staticmethod
+    def from_config(position_frd_m: tuple[float, float, float], tilt_rpy_deg: tuple[float, float, float]) -> CameraMount:
+        """A mount tilted by ``tilt_rpy_deg`` (about body axes) away from looking straight down."""
+        r, p, y = (math.radians(a) for a in tilt_rpy_deg)
+        return CameraMount(position_frd_m, rot_from_rpy(r, p, y) @ ROT_FRD_CAM_DOWN)
+
+    def point_cam_to_frd(self, p_cam: Vec) -> Vec:
+        return self.rot_frd_cam @ p_cam + np.asarray(self.position_frd_m)
+
+    def point_frd_to_cam(self, p_frd: Vec) -> Vec:
+        return self.rot_frd_cam.T @ (p_frd - np.asarray(self.position_frd_m))
+
+
+def point_frd_to_ned_offset(p_frd: Vec, attitude: Attitude) -> Vec:
+    """Offset in NED (from the vehicle centre) of a point given in body FRD: tilt-compensated."""
+    return attitude.rot_ned_frd() @ p_frd
+
+
+def yaw_of_axis_deg(axis: Vec, forward: Vec, right: Vec) -> float:
+    """Heading of ``axis`` measured from ``forward`` towards ``right``, in degrees."""
+    return math.degrees(math.atan2(float(axis @ right), float(axis @ forward)))
+
+
+def pad_yaw_deg(rot_x_pad: Mat, forward: Vec, right: Vec) -> float:
+    """Heading of the pad's +y (the robot's forward) in a frame with the given forward/right axes."""
+    return yaw_of_axis_deg(rot_x_pad[:, 1], forward, right)
+
+
+# Forward/right axes used to report yaw in each frame.
+CAM_FORWARD: Vec = np.array([0.0, -1.0, 0.0])  # image up
+CAM_RIGHT: Vec = np.array([1.0, 0.0, 0.0])
+FRD_FORWARD: Vec = np.array([1.0, 0.0, 0.0])
+FRD_RIGHT: Vec = np.array([0.0, 1.0, 0.0])
+NED_NORTH: Vec = np.array([1.0, 0.0, 0.0])
+NED_EAST: Vec = np.array([0.0, 1.0, 0.0])

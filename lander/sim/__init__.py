@@ -1,0 +1,1 @@
+"""The lockstep simulator: vehicle dynamics, the ground robot, a rendering camera, noisy telemetry."""
