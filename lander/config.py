@@ -187,21 +187,25 @@ class PerceptionConfig(_Model):
 
 
 class EstimatorConfig(_Model):
-    process_accel_std_mps2: PositiveFloat = 1.5
+    process_accel_std_mps2: PositiveFloat = 1.0
     vertical_accel_std_mps2: PositiveFloat = 0.2
     predict_timeout_s: PositiveFloat = 1.5
     gate_chi2: PositiveFloat = Field(16.27, description="Mahalanobis² gate (3 dof; 16.27 ≈ 99.9 %)")
     reset_after_rejects: Annotated[int, Field(ge=1)] = 5
     initial_velocity_std_mps: PositiveFloat = 3.0
     measurement_std_floor_m: PositiveFloat = 0.01
+    attitude_std_deg: NonNegFloat = Field(0.3, description="attitude error at capture, adds range×σ to R")
+    vehicle_position_std_m: NonNegFloat = Field(0.03, description="telemetry position noise, adds to R")
+    feedforward_full_below_mps: PositiveFloat = Field(0.4, description="velocity σ under which feed-forward is full")
+    feedforward_zero_above_mps: PositiveFloat = Field(1.5, description="velocity σ over which feed-forward is off")
 
 
 class PidConfig(_Model):
     """Per-axis PID on the horizontal position error; output is a velocity (m/s)."""
 
-    kp_per_s: NonNegFloat = 1.2
-    ki_per_s2: NonNegFloat = 0.15
-    kd: Annotated[float, Field(ge=0.0, allow_inf_nan=False, description="dimensionless ((m/s) per (m/s))")] = 0.05
+    kp_per_s: NonNegFloat = 1.0
+    ki_per_s2: NonNegFloat = 0.3
+    kd: Annotated[float, Field(ge=0.0, allow_inf_nan=False, description="dimensionless ((m/s) per (m/s))")] = 0.1
     integral_limit_mps: NonNegFloat = 1.0
     output_limit_mps: PositiveFloat = 4.0
 
@@ -220,7 +224,7 @@ class ControllerConfig(_Model):
     commit_height_m: PositiveFloat = Field(0.70, description="thesis gate: height over pad to commit")
     commit_radius_m: PositiveFloat = Field(0.10, description="thesis gate: horizontal alignment to commit")
     commit_speed_mps: Annotated[float, Field(gt=0.0, le=5.0)] = 1.2
-    pad_radius_m: PositiveFloat = Field(0.15, description="predicted miss allowed at touchdown")
+    pad_radius_m: PositiveFloat = Field(0.10, description="predicted miss allowed at touchdown")
     max_climb_speed_mps: Annotated[float, Field(gt=0.0, le=10.0)] = 2.0
     max_descent_speed_mps: Annotated[float, Field(gt=0.0, le=10.0)] = 2.0
     altitude_kp_per_s: PositiveFloat = 1.0

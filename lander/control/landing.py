@@ -1,0 +1,139 @@
+"""The landing controller: horizontal PID plus pad-velocity feed-forward, and the descent law.
+
+Outputs a NED velocity setpoint.  Everything is saturated (speed, acceleration of the setpoint,
+climb and descent rates) and checked finite: a non-finite input gives a zero-velocity hover.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lander.config import ControllerConfig
+from lander.control.pid import HorizontalPid, PidTerms, clamp, limit_norm
+
+Vec = NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True)
+class DescentGate:
+    """Why the descent law chose its vertical speed (recorded every tick)."""
+
+    height_m: float
+    horizontal_error_m: float
+    cone_radius_m: float
+    fresh_fix: bool
+    aligned: bool
+    descend_speed_mps: float
+
+
+@dataclass(frozen=True, slots=True)
+class ControlOutput:
+    velocity_ned_mps: tuple[float, float, float]
+    pid: PidTerms | None
+    feedforward_mps: tuple[float, float]
+    gate: DescentGate | None
+
+
+def descent_cone_m(cfg: ControllerConfig, height_m: float) -> float:
+    """Horizontal error allowed for descending: the commit radius at the commit height, widening above."""
+    above = max(height_m - cfg.commit_height_m, 0.0)
+    return max(cfg.descent_cone_min_m, cfg.commit_radius_m + cfg.descent_cone_ratio * above)
+
+
+def descent_speed_mps(cfg: ControllerConfig, height_m: float, search_height_m: float) -> float:
+    """Slow high up, faster close to the pad (the thesis's integral descent, as a plain law)."""
+    span = max(search_height_m - cfg.commit_height_m, 1e-3)
+    closeness = clamp((search_height_m - height_m) / span, 0.0, 1.0)
+    return cfg.descent_speed_far_mps + (cfg.descent_speed_near_mps - cfg.descent_speed_far_mps) * closeness
+
+
+def predicted_miss_m(error_m: Vec, relative_velocity_mps: Vec, height_m: float, descent_mps: float) -> float:
+    """Horizontal miss at touchdown if the relative motion stays as it is now."""
+    t = max(height_m, 0.0) / max(descent_mps, 1e-3)
+    miss = error_m + relative_velocity_mps * t
+    return float(math.hypot(miss[0], miss[1]))
+
+
+def relative_lead_m(vehicle_ned_m: Vec, vehicle_velocity_mps: Vec, pad_ned_m: Vec, pad_velocity_mps: Vec,
+                    lead_time_s: float) -> Vec:
+    """Pad minus vehicle, both predicted ``lead_time_s`` ahead at their current velocities."""
+    return (pad_ned_m - vehicle_ned_m) + (pad_velocity_mps - vehicle_velocity_mps) * lead_time_s
+
+
+class LandingController:
+    """Outer-loop controller; ``dt_s`` and all state come in, nothing is read from a clock."""
+
+    def __init__(self, cfg: ControllerConfig) -> None:
+        self.cfg = cfg
+        self.pid = HorizontalPid(cfg.horizontal)
+        self.last_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def reset(self, last_mps: tuple[float, float, float] | None = None) -> None:
+        """Bumpless restart: keep the last setpoint as the slew-limit origin."""
+        self.pid.reset()
+        if last_mps is not None:
+            self.last_mps = last_mps
+
+    def _slew(self, target: tuple[float, float, float], dt_s: float) -> tuple[float, float, float]:
+        step = self.cfg.max_setpoint_accel_mps2 * max(dt_s, 0.0)
+        dx, dy, _ = limit_norm(target[0] - self.last_mps[0], target[1] - self.last_mps[1], step)
+        dz = clamp(target[2] - self.last_mps[2], -2.0 * step, 2.0 * step)
+        out = (self.last_mps[0] + dx, self.last_mps[1] + dy, self.last_mps[2] + dz)
+        return self._saturate(out)
+
+    def _saturate(self, v: tuple[float, float, float]) -> tuple[float, float, float]:
+        if not all(math.isfinite(c) for c in v):
+            v = (0.0, 0.0, 0.0)
+        x, y, _ = limit_norm(v[0], v[1], self.cfg.max_horizontal_speed_mps)
+        z = clamp(v[2], -self.cfg.max_climb_speed_mps, self.cfg.max_descent_speed_mps)
+        return (x, y, z)
+
+    def emit(self, target: tuple[float, float, float], dt_s: float, slew: bool = True) -> tuple[float, float, float]:
+        out = self._slew(target, dt_s) if slew else self._saturate(target)
+        self.last_mps = out
+        return out
+
+    def hold_altitude_mps(self, altitude_error_m: float) -> float:
+        """Down velocity that holds an altitude (error = target_d - current_d)."""
+        v = self.cfg.altitude_kp_per_s * altitude_error_m
+        return clamp(v, -self.cfg.max_climb_speed_mps, self.cfg.max_descent_speed_mps)
+
+    def go_to(self, vehicle_ned_m: Vec, target_ned_m: Vec, max_speed_mps: float, dt_s: float) -> ControlOutput:
+        """Fly to a point (takeoff, search waypoint, climbs) with a plain P law."""
+        e = target_ned_m - vehicle_ned_m
+        vx, vy, _ = limit_norm(
+            self.cfg.waypoint_kp_per_s * float(e[0]), self.cfg.waypoint_kp_per_s * float(e[1]), max_speed_mps
+        )
+        vz = self.hold_altitude_mps(float(e[2]))
+        self.pid.reset()
+        return ControlOutput(self.emit((vx, vy, vz), dt_s), None, (0.0, 0.0), None)
+
+    def track(
+        self,
+        vehicle_ned_m: Vec,
+        vehicle_velocity_mps: Vec,
+        pad_ned_m: Vec,
+        pad_velocity_mps: Vec,
+        vertical_mps: float,
+        dt_s: float,
+        gate: DescentGate | None = None,
+        feedforward_weight: float = 1.0,
+    ) -> ControlOutput:
+        """Follow the pad horizontally (aiming ahead by the lead time); vertical speed given.
+
+        ``feedforward_weight`` (0..1) scales how much the estimated pad velocity is trusted: a
+        fresh track's velocity is mostly noise and would send the vehicle chasing it.
+        """
+        pad_velocity_mps = pad_velocity_mps * clamp(feedforward_weight, 0.0, 1.0)
+        # Lead: compare where both will be one lead time ahead (the inner loop's lag), not where
+        # the pad was seen; latency is already removed by the estimator.
+        e = relative_lead_m(vehicle_ned_m, vehicle_velocity_mps, pad_ned_m, pad_velocity_mps, self.cfg.lead_time_s)
+        rel_v = pad_velocity_mps - vehicle_velocity_mps
+        terms = self.pid.step((float(e[0]), float(e[1])), (float(rel_v[0]), float(rel_v[1])), dt_s)
+        ff = (float(pad_velocity_mps[0]), float(pad_velocity_mps[1]))
+        target = (ff[0] + terms.output_mps[0], ff[1] + terms.output_mps[1], vertical_mps)
+        return ControlOutput(self.emit(target, dt_s), terms, ff, gate)

@@ -1,0 +1,332 @@
+"""The pure landing pipeline: one tick from (perception result, telemetry, time) to a setpoint.
+
+No I/O and no clock: the same inputs give the same outputs, bit for bit.  The live app, the
+lockstep simulator and replay all drive this one class.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lander.config import AbortAction, MissionConfig
+from lander.control.landing import (
+    ControlOutput,
+    DescentGate,
+    LandingController,
+    descent_cone_m,
+    descent_speed_mps,
+    predicted_miss_m,
+    relative_lead_m,
+)
+from lander.control.pid import clamp
+from lander.estimation.target import PositionHistory, TargetEstimate, TargetFilter, UpdateResult
+from lander.fsm import AIRBORNE, Observations, Phase, StateMachine, Transition
+from lander.frames import wrap_angle_rad
+from lander.perception.frame import FrameResult
+from lander.telemetry import Command, FlightMode, LandedState, Setpoint, Telemetry
+
+Vec = NDArray[np.float64]
+
+_MISALIGN_HYSTERESIS = 1.6
+_GO_AROUND_AFTER_S = 1.5
+_TOUCHDOWN_PUSH_MPS = 0.3
+
+
+@dataclass(frozen=True, slots=True)
+class TickInputs:
+    time_s: float
+    telemetry: Telemetry
+    frame: FrameResult | None = None  # a new perception result since the last tick, if any
+
+
+@dataclass(frozen=True, slots=True)
+class TickRecord:
+    """Everything the tick computed, for the recorder and for replay."""
+
+    time_s: float
+    phase: Phase
+    observations: Observations | None
+    estimate: TargetEstimate | None
+    update: UpdateResult | None
+    control: ControlOutput | None
+    height_over_pad_m: float | None
+    horizontal_error_m: float | None
+    predicted_miss_m: float | None
+
+
+@dataclass(frozen=True, slots=True)
+class TickOutput:
+    time_s: float
+    setpoint: Setpoint | None
+    command: Command
+    phase: Phase
+    transition: Transition | None
+    record: TickRecord
+
+
+def _finite(values: tuple[float, ...]) -> bool:
+    return all(math.isfinite(v) for v in values)
+
+
+class LandingPipeline:
+    """Estimator, controller and state machine, stepped once per tick."""
+
+    def __init__(self, mission: MissionConfig, start_time_s: float = 0.0) -> None:
+        self.mission = mission
+        self.filter = TargetFilter(mission.estimator)
+        self.history = PositionHistory()
+        self.controller = LandingController(mission.controller)
+        self.fsm = StateMachine(entered_s=start_time_s)
+        self.start_time_s = start_time_s
+        self.last_time_s: float | None = None
+        self.home_ned_m: Vec | None = None
+        self.hold_d_m: float | None = None
+        self.climb_target_d_m: float | None = None
+        self.yaw_sp_deg: float | None = None
+        self.last_fix_capture_s: float | None = None
+        self.first_detection_s: float | None = None
+        self.low_misaligned_since_s: float | None = None
+        self.seen_offboard = False
+
+    # ------------------------------------------------------------------ helpers
+    def _fix_fresh(self, now_s: float) -> bool:
+        cfg = self.mission.fsm
+        return self.last_fix_capture_s is not None and now_s - self.last_fix_capture_s <= cfg.fresh_fix_max_age_s
+
+    def step(self, inputs: TickInputs) -> TickOutput:
+        t = inputs.time_s
+        tel = inputs.telemetry
+        dt = 1.0 / self.mission.connection.setpoint_rate_hz if self.last_time_s is None else t - self.last_time_s
+        dt = clamp(dt, 0.0, 0.5)
+        self.last_time_s = t
+        if tel.flight_mode is FlightMode.OFFBOARD:
+            self.seen_offboard = True
+
+        pos_ok = _finite(tel.position_ned_m) and _finite(tel.velocity_ned_mps)
+        pos = np.asarray(tel.position_ned_m, np.float64)
+        vel = np.asarray(tel.velocity_ned_mps, np.float64)
+        if pos_ok:
+            self.history.add(tel.time_s, pos)
+            if self.home_ned_m is None:
+                self.home_ned_m = pos.copy()
+        if self.yaw_sp_deg is None and math.isfinite(tel.attitude.yaw_rad):
+            self.yaw_sp_deg = math.degrees(tel.attitude.yaw_rad)
+
+        update = self._ingest(inputs.frame)
+        est = self.filter.estimate(t)
+        height = err_h = miss = None
+        gate = None
+        obs = None
+        transition = None
+        if pos_ok:
+            obs, height, err_h, miss = self._observe(t, tel, pos, vel, est)
+            transition = self.fsm.step(obs)
+            if transition is not None:
+                self._enter(transition, pos)
+        elif tel.flight_mode is not FlightMode.OFFBOARD and self.seen_offboard and self.fsm.phase in AIRBORNE:
+            obs = None  # even without a position, a takeover still releases control
+            self.fsm.phase = Phase.RELEASED
+
+        setpoint, command, control = self._act(t, dt, tel, pos, vel, est, pos_ok, height, err_h)
+        if control is not None:
+            gate = control.gate
+        del gate
+        record = TickRecord(t, self.fsm.phase, obs, est, update, control, height, err_h, miss)
+        return TickOutput(t, setpoint, command, self.fsm.phase, transition, record)
+
+    def _ingest(self, frame: FrameResult | None) -> UpdateResult | None:
+        if frame is None or frame.fix is None:
+            return None
+        fix = frame.fix
+        vehicle_at_capture = self.history.at(fix.capture_time_s)
+        if vehicle_at_capture is None:
+            return None
+        pad_ned = vehicle_at_capture + fix.offset_ned_m
+        if not np.all(np.isfinite(pad_ned)):
+            return None
+        result = self.filter.update(
+            fix.capture_time_s, pad_ned, fix.covariance_ned_m2, fix.yaw_ned_deg, float(np.linalg.norm(fix.offset_ned_m))
+        )
+        if result.accepted:
+            self.last_fix_capture_s = fix.capture_time_s
+            if self.first_detection_s is None:
+                self.first_detection_s = fix.capture_time_s
+        return result
+
+    def _observe(
+        self, t: float, tel: Telemetry, pos: Vec, vel: Vec, est: TargetEstimate | None
+    ) -> tuple[Observations, float | None, float | None, float | None]:
+        m = self.mission
+        c = m.controller
+        phase = self.fsm.phase
+        fresh = self._fix_fresh(t)
+        home = self.home_ned_m if self.home_ned_m is not None else pos
+        search_d = -m.fsm.search_altitude_m
+        height = err_h = miss = None
+        aligned = misaligned = commit_ok = miss_predicted = False
+        if est is not None:
+            height = float(est.position_ned_m[2] - pos[2])
+            e = relative_lead_m(pos, vel, est.position_ned_m, est.velocity_ned_mps, c.lead_time_s)
+            err_h = float(math.hypot(e[0], e[1]))
+            cone = descent_cone_m(c, height)
+            aligned = err_h <= cone
+            misaligned = err_h > _MISALIGN_HYSTERESIS * cone
+            rel_v = est.velocity_ned_mps - vel
+            miss = predicted_miss_m(e, rel_v, height, c.commit_speed_mps)
+            offset = est.position_ned_m - pos
+            err_now = float(math.hypot(offset[0], offset[1]))
+            low = height <= c.commit_height_m
+            commit_ok = (
+                phase is Phase.DESCEND and low and fresh and err_now <= c.commit_radius_m and miss <= c.pad_radius_m
+            )
+            if phase is Phase.DESCEND and low and not commit_ok:
+                if self.low_misaligned_since_s is None:
+                    self.low_misaligned_since_s = t
+                miss_predicted = t - self.low_misaligned_since_s >= _GO_AROUND_AFTER_S
+            else:
+                self.low_misaligned_since_s = None
+        prediction_valid = est is not None and est.age_s <= m.fsm.lost_timeout_s
+        climb_done = False
+        if phase is Phase.REACQUIRE:
+            climb_done = pos[2] <= search_d + m.fsm.takeoff_tolerance_m
+        elif phase is Phase.GO_AROUND and self.climb_target_d_m is not None:
+            climb_done = pos[2] <= self.climb_target_d_m + m.fsm.takeoff_tolerance_m
+        out_of_retries = self.fsm.retries >= m.fsm.max_retries
+        wp = m.fsm.search_waypoint_ned_m
+        obs = Observations(
+            time_s=t,
+            offboard_lost=self.seen_offboard and tel.flight_mode is not FlightMode.OFFBOARD,
+            battery_low=tel.battery_fraction < m.fsm.battery_abort_fraction,
+            outside_geofence=(
+                math.hypot(pos[0] - home[0], pos[1] - home[1]) > m.fsm.geofence_radius_m
+                or -pos[2] > m.fsm.geofence_max_altitude_m
+            ),
+            mission_timed_out=t - self.start_time_s > m.fsm.mission_timeout_s,
+            landed=tel.landed_state is LandedState.ON_GROUND,
+            armed=tel.armed,
+            altitude_reached=abs(pos[2] - search_d) <= m.fsm.takeoff_tolerance_m,
+            at_waypoint=math.hypot(pos[0] - wp[0], pos[1] - wp[1]) <= m.fsm.waypoint_radius_m,
+            fix_fresh=fresh,
+            prediction_valid=prediction_valid,
+            aligned=aligned,
+            misaligned=misaligned,
+            commit_ok=commit_ok,
+            miss_predicted=miss_predicted,
+            climb_done=climb_done,
+            retries_exhausted=out_of_retries
+            and ((phase is Phase.LOST and not prediction_valid) or (phase is Phase.DESCEND and miss_predicted)),
+            search_timed_out=phase is Phase.SEARCH and self.fsm.time_in_phase_s(t) > m.fsm.search_timeout_s,
+            disarm_delay_done=phase is Phase.TOUCHDOWN and self.fsm.time_in_phase_s(t) >= m.fsm.disarm_delay_s,
+        )
+        return obs, height, err_h, miss
+
+    def _enter(self, tr: Transition, pos: Vec) -> None:
+        if tr.target in (Phase.TRACK, Phase.LOST, Phase.SEARCH):
+            self.hold_d_m = float(pos[2])
+        if tr.target is Phase.TRACK and tr.source not in (Phase.DESCEND, Phase.LOST):
+            self.controller.reset(self.controller.last_mps)
+        if tr.target is Phase.GO_AROUND:
+            self.climb_target_d_m = float(pos[2]) - self.mission.fsm.go_around_climb_m
+        if tr.target is Phase.REACQUIRE:
+            self.climb_target_d_m = -self.mission.fsm.search_altitude_m
+        if tr.target is Phase.DESCEND:
+            self.low_misaligned_since_s = None
+
+    def _yaw(self, dt: float, tel: Telemetry, est: TargetEstimate | None) -> float:
+        c = self.mission.controller
+        current = self.yaw_sp_deg if self.yaw_sp_deg is not None else 0.0
+        tracking = self.fsm.phase in (Phase.TRACK, Phase.DESCEND, Phase.COMMIT, Phase.LOST, Phase.GO_AROUND)
+        if c.yaw_align and tracking and est is not None and est.yaw_ned_deg is not None:
+            err = math.degrees(wrap_angle_rad(math.radians(est.yaw_ned_deg - current)))
+            rate = clamp(c.yaw_kp_per_s * err, -c.max_yaw_rate_deg_s, c.max_yaw_rate_deg_s)
+            current = math.degrees(wrap_angle_rad(math.radians(current + rate * dt)))
+        self.yaw_sp_deg = current
+        return current
+
+    def _act(
+        self,
+        t: float,
+        dt: float,
+        tel: Telemetry,
+        pos: Vec,
+        vel: Vec,
+        est: TargetEstimate | None,
+        pos_ok: bool,
+        height: float | None,
+        err_h: float | None,
+    ) -> tuple[Setpoint | None, Command, ControlOutput | None]:
+        m = self.mission
+        c = m.controller
+        ctrl = self.controller
+        phase = self.fsm.phase
+        if phase is Phase.RELEASED:
+            return None, Command.RELEASE, None
+        if phase is Phase.ABORT:
+            return None, Command.LAND if m.fsm.abort_action is AbortAction.LAND else Command.HOLD, None
+        if phase is Phase.DONE:
+            return None, Command.NONE, None
+        yaw = self._yaw(dt, tel, est)
+        if not pos_ok:
+            v = ctrl.emit((0.0, 0.0, 0.0), dt)  # no position: hover, never guess
+            return Setpoint(v, yaw), Command.NONE, None
+        search_d = -m.fsm.search_altitude_m
+        wp = m.fsm.search_waypoint_ned_m
+        out: ControlOutput
+        if phase in (Phase.TOUCHDOWN, Phase.DISARM):
+            pad_v = est.velocity_ned_mps if est is not None else np.zeros(3)
+            # On the roof: move with it, press down gently, never up or sideways.
+            v = ctrl.emit((float(pad_v[0]), float(pad_v[1]), _TOUCHDOWN_PUSH_MPS), dt, slew=False)
+            command = Command.DISARM if phase is Phase.DISARM else Command.NONE
+            return Setpoint(v, yaw), command, None
+        if phase is Phase.TAKEOFF:
+            home = self.home_ned_m if self.home_ned_m is not None else pos
+            out = ctrl.go_to(pos, np.array([home[0], home[1], search_d]), 0.5, dt)
+        elif phase in (Phase.GOTO_SEARCH, Phase.SEARCH):
+            out = ctrl.go_to(pos, np.array([wp[0], wp[1], search_d]), c.max_horizontal_speed_mps / 2, dt)
+        elif est is None:
+            out = ctrl.go_to(pos, np.array([pos[0], pos[1], self._hold_d(pos)]), 0.0, dt)
+        else:
+            vertical = self._vertical(t, phase, pos, est, height, err_h)
+            weight = self.filter.feedforward_weight(est.velocity_std_mps)
+            out = ctrl.track(
+                pos, vel, est.position_ned_m, est.velocity_ned_mps, vertical[0], dt, vertical[1], weight
+            )
+        return Setpoint(out.velocity_ned_mps, yaw), Command.NONE, out
+
+    def _hold_d(self, pos: Vec) -> float:
+        if self.hold_d_m is None:
+            self.hold_d_m = float(pos[2])
+        return self.hold_d_m
+
+    def _vertical(
+        self, t: float, phase: Phase, pos: Vec, est: TargetEstimate, height: float | None, err_h: float | None
+    ) -> tuple[float, DescentGate | None]:
+        m = self.mission
+        c = m.controller
+        ctrl = self.controller
+        if phase is Phase.COMMIT:
+            return c.commit_speed_mps, None
+        if phase in (Phase.GO_AROUND, Phase.REACQUIRE):
+            target = self.climb_target_d_m if self.climb_target_d_m is not None else float(pos[2])
+            self.hold_d_m = target
+            return ctrl.hold_altitude_mps(target - float(pos[2])), None
+        if phase is Phase.DESCEND and height is not None and err_h is not None:
+            fresh = self._fix_fresh(t)
+            cone = descent_cone_m(c, height)
+            aligned = err_h <= cone
+            speed = 0.0
+            if fresh and aligned and height > c.commit_height_m:
+                alignment = clamp(2.0 * (1.0 - err_h / cone), 0.0, 1.0)
+                speed = descent_speed_mps(c, height, m.fsm.search_altitude_m) * alignment
+                # never descend past the commit height without committing
+                speed = min(speed, max(height - c.commit_height_m, 0.0) * 4.0 + 0.05)
+            gate = DescentGate(height, err_h, cone, fresh, aligned, speed)
+            if speed > 0.0:
+                self.hold_d_m = float(pos[2])
+                return speed, gate
+            return ctrl.hold_altitude_mps(self._hold_d(pos) - float(pos[2])), gate
+        return ctrl.hold_altitude_mps(self._hold_d(pos) - float(pos[2])), None

@@ -1,0 +1,330 @@
+"""The lockstep simulator: world, camera, telemetry and the pipeline stepped on simulated time.
+
+Physics runs at ``sim.physics_rate_hz``; the camera captures at its frame rate and its detections
+arrive after the configured latency; the pipeline ticks on each arrival (and at least at 20 Hz
+when frames stop).  Touchdown is judged physically, from the true states, never from the pipeline.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lander.config import MissionConfig, SimConfig
+from lander.fsm import TERMINAL, Phase, Transition
+from lander.frames import Attitude
+from lander.perception.frame import FrameResult, Perception, TrackingPerception
+from lander.pipeline import LandingPipeline, TickInputs, TickOutput
+from lander.sim.camera import PadRenderer
+from lander.sim.quadrotor import Quadrotor, QuadState
+from lander.sim.robot import GroundRobot
+from lander.telemetry import Command, FlightMode, LandedState, Telemetry
+
+Vec = NDArray[np.float64]
+
+_EXPOSURE_S = 0.008
+_MIN_TICK_RATE_HZ = 20.0
+_AUTOPILOT_LAND_MPS = 0.7
+_ROOF_SIZE_M = (0.7, 0.9)  # width (robot right) × length (robot forward)
+
+
+@dataclass(frozen=True, slots=True)
+class Touchdown:
+    time_s: float
+    on_roof: bool
+    error_m: float
+    horizontal_speed_mps: float
+    vertical_speed_mps: float
+
+
+@dataclass
+class RunResult:
+    seed: int
+    outcome: str  # landed | missed | crashed | aborted | timeout
+    time_to_land_s: float | None
+    touchdown_error_m: float | None
+    touchdown_rel_speed_mps: tuple[float, float] | None
+    retries: int
+    sim_time_s: float
+    ticks: int
+    frames: int
+    detections: int
+    first_detection_s: float | None
+    transitions: list[Transition] = field(default_factory=list)
+    final_phase: Phase = Phase.TAKEOFF
+
+    def as_json(self) -> dict[str, object]:
+        return {
+            "seed": self.seed,
+            "outcome": self.outcome,
+            "time_to_land_s": self.time_to_land_s,
+            "touchdown_error_m": self.touchdown_error_m,
+            "touchdown_rel_speed_mps": list(self.touchdown_rel_speed_mps) if self.touchdown_rel_speed_mps else None,
+            "retries": self.retries,
+        }
+
+
+class World:
+    """True states of both vehicles, the wind, and the sensors' noise processes."""
+
+    def __init__(self, mission: MissionConfig, sim: SimConfig, seed: int, perception: Perception) -> None:
+        self.mission = mission
+        self.sim = sim
+        self.rng = np.random.default_rng(seed)
+        start = np.array(sim.uav.start_ned_m, np.float64)
+        on_ground = start[2] >= -sim.uav.leg_height_m - 1e-6
+        if on_ground:
+            start[2] = -sim.uav.leg_height_m
+        self.quad = Quadrotor(
+            sim.uav, QuadState(start, np.zeros(3), math.radians(sim.uav.start_yaw_deg), on_ground=on_ground)
+        )
+        self.robot = GroundRobot(sim.ugv)
+        self.renderer = PadRenderer(
+            mission.camera.intrinsics,
+            perception.mount,
+            perception.layout,
+            seed=seed,
+            noise_std=sim.camera.noise_std,
+            ground_texture=sim.camera.ground_texture,
+            roof_size_m=_ROOF_SIZE_M,
+        )
+        self.gust = np.zeros(3)
+        self.drift = np.zeros(3)
+        self.battery = 1.0
+        self.flight_mode = FlightMode.OFFBOARD
+        self.touchdown: Touchdown | None = None
+        self.time_s = 0.0
+
+    def wind(self, dt_s: float) -> Vec:
+        w = self.sim.wind
+        if w.gust_mps > 0.0:
+            a = dt_s / w.gust_time_constant_s
+            self.gust = self.gust * (1.0 - a) + w.gust_mps * math.sqrt(2.0 * a) * self.rng.standard_normal(3)
+            self.gust[2] *= 0.3
+        return np.asarray(w.mean_ned_mps) + self.gust
+
+    def _surface_d_m(self, pos: Vec) -> tuple[float, bool]:
+        rel = pos[:2] - self.robot.position_ne_m
+        c, s = math.cos(self.robot.heading_rad), math.sin(self.robot.heading_rad)
+        fwd = c * rel[0] + s * rel[1]
+        right = -s * rel[0] + c * rel[1]
+        if abs(right) <= _ROOF_SIZE_M[0] / 2 and abs(fwd) <= _ROOF_SIZE_M[1] / 2:
+            return -self.sim.ugv.roof_height_m, True
+        return 0.0, False
+
+    def step(self, dt_s: float, velocity_sp: Vec, yaw_sp_rad: float) -> None:
+        q = self.quad.state
+        self.robot.step(dt_s)
+        wind = self.wind(dt_s)
+        self.battery = max(0.0, self.battery - self.sim.faults.battery_drain_per_s * dt_s)
+        if q.on_ground:
+            surface_d, on_roof = self._surface_d_m(q.position_ned_m)
+            if q.armed and velocity_sp[2] < -0.2 and self.touchdown is None:
+                q.on_ground = False  # lift-off (takeoff from the ground)
+                self.quad.reset_integrators()
+            else:
+                if on_roof:
+                    v = self.robot.velocity_ne_mps()
+                    q.velocity_ned_mps = np.array([v[0], v[1], 0.0])
+                    q.position_ned_m = q.position_ned_m + q.velocity_ned_mps * dt_s
+                else:
+                    q.velocity_ned_mps = np.zeros(3)
+                self.time_s += dt_s
+                return
+        self.quad.step(dt_s, velocity_sp, yaw_sp_rad, wind)
+        surface_d, on_roof = self._surface_d_m(q.position_ned_m)
+        feet_d = q.position_ned_m[2] + self.sim.uav.leg_height_m
+        if feet_d >= surface_d and q.velocity_ned_mps[2] >= 0.0:
+            self._contact(surface_d, on_roof)
+        self.time_s += dt_s
+
+    def _contact(self, surface_d: float, on_roof: bool) -> None:
+        q = self.quad.state
+        pad = self.robot.pad_center_ned_m()
+        robot_v = self.robot.velocity_ne_mps() if on_roof else np.zeros(2)
+        rel_h = q.velocity_ned_mps[:2] - robot_v
+        if self.touchdown is None:
+            self.touchdown = Touchdown(
+                time_s=self.time_s,
+                on_roof=on_roof,
+                error_m=float(math.hypot(*(q.position_ned_m[:2] - pad[:2]))),
+                horizontal_speed_mps=float(math.hypot(*rel_h)),
+                vertical_speed_mps=float(q.velocity_ned_mps[2]),
+            )
+        q.position_ned_m[2] = surface_d - self.sim.uav.leg_height_m
+        q.on_ground = True
+        q.accel_ned_mps2 = np.zeros(3)
+
+    def telemetry(self, dt_since_last_s: float) -> Telemetry:
+        t = self.sim.telemetry
+        q = self.quad.state
+        self.drift = self.drift + t.drift_mps * math.sqrt(max(dt_since_last_s, 0.0)) * self.rng.standard_normal(3)
+        self.drift[2] *= 0.5
+        pos = q.position_ned_m + self.drift + t.position_noise_m * self.rng.standard_normal(3)
+        vel = q.velocity_ned_mps + t.velocity_noise_mps * self.rng.standard_normal(3)
+        roll, pitch = q.tilt()
+        noise = np.radians(t.attitude_noise_deg) * self.rng.standard_normal(3)
+        return Telemetry(
+            time_s=self.time_s,
+            position_ned_m=(float(pos[0]), float(pos[1]), float(pos[2])),
+            velocity_ned_mps=(float(vel[0]), float(vel[1]), float(vel[2])),
+            attitude=Attitude(roll + noise[0], pitch + noise[1], q.yaw_rad + noise[2]),
+            armed=q.armed,
+            landed_state=LandedState.ON_GROUND if q.on_ground else LandedState.IN_AIR,
+            flight_mode=self.flight_mode,
+            battery_fraction=self.battery,
+        )
+
+    def render(self) -> NDArray[np.uint8]:
+        q = self.quad.state
+        rot = q.rot_ned_frd()
+        pad = self.robot.pad_center_ned_m()
+        blur = (0.0, 0.0)
+        if self.sim.camera.motion_blur:
+            cam = self.renderer.camera_pose(q.position_ned_m, rot)
+            depth = max(float(cam.rot_ned_cam[:, 2] @ (pad - cam.position_ned_m)), 0.3)
+            rv = np.array([*self.robot.velocity_ne_mps(), 0.0]) - q.velocity_ned_mps
+            rv_cam = cam.rot_ned_cam.T @ rv
+            f = float(self.renderer.k[0, 0])
+            blur = (f * rv_cam[0] / depth * _EXPOSURE_S, f * rv_cam[1] / depth * _EXPOSURE_S)
+        return self.renderer.render(q.position_ned_m, rot, pad, self.robot.heading_rad, self.rng, blur)
+
+
+TickHook = Callable[[TickInputs, TickOutput, World], None]
+
+
+def run_landing(mission: MissionConfig, seed: int | None = None, on_tick: TickHook | None = None) -> RunResult:
+    """Fly one landing in lockstep and judge it.  Deterministic for a given mission and seed."""
+    if mission.sim is None:
+        raise ValueError("the mission has no `sim:` section")
+    sim = mission.sim
+    seed = sim.seed if seed is None else seed
+    perception = Perception(mission)
+    tracker = TrackingPerception(perception)
+    world = World(mission, sim, seed, perception)
+    pipeline = LandingPipeline(mission, start_time_s=0.0)
+
+    dt = 1.0 / sim.physics_rate_hz
+    frame_period = 1.0 / mission.camera.frame_rate_hz
+    telemetry_period = 1.0 / sim.telemetry.rate_hz
+    latency = sim.camera.latency_s + sim.faults.extra_latency_s
+    faults = sim.faults
+    pending: deque[tuple[float, FrameResult]] = deque()
+    next_frame_s = 0.0
+    next_telemetry_s = 0.0
+    last_tick_s = -1.0
+    telemetry = world.telemetry(0.0)
+    last_telemetry_s = 0.0
+    velocity_sp = np.zeros(3)
+    yaw_sp = world.quad.state.yaw_rad
+    command = Command.NONE
+    frames = detections = ticks = 0
+    aborted_before_touchdown = False
+    released = False
+    steps = int(math.ceil(sim.timeout_s / dt))
+
+    for _ in range(steps):
+        t = world.time_s
+        if t >= next_telemetry_s - 1e-9:
+            telemetry = world.telemetry(t - last_telemetry_s)
+            last_telemetry_s = t
+            next_telemetry_s += telemetry_period
+        if t >= next_frame_s - 1e-9:
+            next_frame_s += frame_period
+            frozen = faults.camera_freeze_at_s is not None and (
+                faults.camera_freeze_at_s <= t < faults.camera_freeze_at_s + faults.camera_freeze_for_s
+            )
+            if not frozen and world.rng.random() >= faults.frame_drop_prob:
+                image = world.render()
+                result = tracker.process(image, t, telemetry.attitude)
+                frames += 1
+                detections += result.fix is not None
+                pending.append((t + latency, result))
+        frame = None
+        if pending and pending[0][0] <= t + 1e-9:
+            frame = pending.popleft()[1]
+        if frame is not None or t - last_tick_s >= 1.0 / _MIN_TICK_RATE_HZ - 1e-9:
+            inputs = TickInputs(t, telemetry, frame)
+            out = pipeline.step(inputs)
+            ticks += 1
+            last_tick_s = t
+            if on_tick is not None:
+                on_tick(inputs, out, world)
+            command = out.command
+            if out.setpoint is not None:
+                velocity_sp = np.asarray(out.setpoint.velocity_ned_mps, np.float64)
+                yaw_sp = math.radians(out.setpoint.yaw_deg)
+            if out.phase is Phase.ABORT and world.touchdown is None:
+                aborted_before_touchdown = True
+            if out.phase is Phase.RELEASED:
+                released = True
+        # the autopilot's side of discrete commands
+        if command is Command.DISARM and world.quad.state.on_ground:
+            world.quad.state.armed = False
+        elif command is Command.LAND:
+            world.flight_mode = FlightMode.LAND
+            velocity_sp = np.array([0.0, 0.0, _AUTOPILOT_LAND_MPS])
+            if world.quad.state.on_ground:
+                world.quad.state.armed = False
+        elif command in (Command.HOLD, Command.RELEASE):
+            velocity_sp = np.zeros(3)
+        world.step(dt, velocity_sp, yaw_sp)
+        if pipeline.fsm.phase in TERMINAL and (
+            pipeline.fsm.phase is not Phase.ABORT or not world.quad.state.armed or command is Command.HOLD
+        ):
+            break
+
+    return _judge(seed, world, pipeline, aborted_before_touchdown, released, frames, detections, ticks)
+
+
+def _judge(
+    seed: int,
+    world: World,
+    pipeline: LandingPipeline,
+    aborted: bool,
+    released: bool,
+    frames: int,
+    detections: int,
+    ticks: int,
+) -> RunResult:
+    sim = world.sim
+    td = world.touchdown
+    first = pipeline.first_detection_s
+    outcome = "timeout"
+    time_to_land = err = speeds = None
+    if aborted or released:
+        outcome = "aborted"
+    elif td is not None:
+        speeds = (td.horizontal_speed_mps, td.vertical_speed_mps)
+        err = td.error_m
+        too_fast = td.vertical_speed_mps > sim.landed_max_vertical_speed_mps or (
+            td.on_roof and td.horizontal_speed_mps > sim.landed_max_horizontal_speed_mps
+        )
+        if too_fast:
+            outcome = "crashed"
+        elif td.on_roof and td.error_m <= sim.landed_radius_m:
+            outcome = "landed"
+        else:
+            outcome = "missed"
+        if first is not None:
+            time_to_land = td.time_s - first
+    return RunResult(
+        seed=seed,
+        outcome=outcome,
+        time_to_land_s=time_to_land,
+        touchdown_error_m=err,
+        touchdown_rel_speed_mps=speeds,
+        retries=pipeline.fsm.retries,
+        sim_time_s=world.time_s,
+        ticks=ticks,
+        frames=frames,
+        detections=detections,
+        first_detection_s=first,
+        transitions=list(pipeline.fsm.history),
+        final_phase=pipeline.fsm.phase,
+    )
