@@ -315,6 +315,7 @@ class SimCameraConfig(_Model):
     latency_s: NonNegFloat = Field(0.04, description="capture to detection available")
     noise_std: NonNegFloat = Field(3.0, description="pixel noise, grey levels")
     motion_blur: bool = True
+    exposure_s: Annotated[float, Field(ge=0.0, le=0.1)] = Field(0.004, description="motion blur = image speed × exposure")
     ground_texture: bool = True
 
 

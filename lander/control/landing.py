@@ -81,7 +81,11 @@ class LandingController:
     def _slew(self, target: tuple[float, float, float], dt_s: float) -> tuple[float, float, float]:
         step = self.cfg.max_setpoint_accel_mps2 * max(dt_s, 0.0)
         dx, dy, _ = limit_norm(target[0] - self.last_mps[0], target[1] - self.last_mps[1], step)
-        dz = clamp(target[2] - self.last_mps[2], -2.0 * step, 2.0 * step)
+        # Descent may only grow gradually, but it stops at once: never keep sinking on momentum
+        # of the setpoint after the reason to descend (a fresh fix, alignment) is gone.
+        dz = target[2] - self.last_mps[2]
+        if dz > 0.0 and target[2] > 0.0:
+            dz = min(dz, 2.0 * step)
         out = (self.last_mps[0] + dx, self.last_mps[1] + dy, self.last_mps[2] + dz)
         return self._saturate(out)
 

@@ -27,7 +27,6 @@ from lander.telemetry import Command, FlightMode, LandedState, Telemetry
 
 Vec = NDArray[np.float64]
 
-_EXPOSURE_S = 0.008
 _MIN_TICK_RATE_HZ = 20.0
 _AUTOPILOT_LAND_MPS = 0.7
 _ROOF_SIZE_M = (0.7, 0.9)  # width (robot right) × length (robot forward)
@@ -191,7 +190,7 @@ class World:
             rv = np.array([*self.robot.velocity_ne_mps(), 0.0]) - q.velocity_ned_mps
             rv_cam = cam.rot_ned_cam.T @ rv
             f = float(self.renderer.k[0, 0])
-            blur = (f * rv_cam[0] / depth * _EXPOSURE_S, f * rv_cam[1] / depth * _EXPOSURE_S)
+            blur = (f * rv_cam[0] / depth * self.sim.camera.exposure_s, f * rv_cam[1] / depth * self.sim.camera.exposure_s)
         return self.renderer.render(q.position_ned_m, rot, pad, self.robot.heading_rad, self.rng, blur)
 
 

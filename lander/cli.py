@@ -1,0 +1,183 @@
+"""The `lander` command line: config check/schema, pad, detect, sim."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from lander import __version__
+from lander.config import ConfigError, MissionConfig, load_mission, load_pad, mission_schema
+
+EXIT_BAD_INPUT = 2
+
+
+def _err(msg: str) -> None:
+    print(f"lander: {msg}", file=sys.stderr)
+
+
+def _load(path: str) -> MissionConfig:
+    return load_mission(path)
+
+
+def cmd_config(args: argparse.Namespace) -> int:
+    if args.action == "schema":
+        print(json.dumps(mission_schema(), indent=2))
+        return 0
+    if not args.file:
+        _err("config check needs a FILE")
+        return EXIT_BAD_INPUT
+    _load(args.file)
+    print("ok")
+    return 0
+
+
+def cmd_pad(args: argparse.Namespace) -> int:
+    from lander.perception.layout import PadLayout, write_printable
+    from lander.perception.verify import verify_printed_pad
+
+    pad = load_pad(args.pad) if args.pad else MissionConfig().pad
+    layout = PadLayout.from_config(pad)
+    out = Path(args.out)
+    try:
+        pad_img = write_printable(layout, out, args.dpi)
+    except (OSError, ValueError) as exc:
+        _err(f"cannot write {out}: {exc}")
+        return EXIT_BAD_INPUT
+    h, w = pad_img.image.shape
+    print(f"wrote {out}: {w}x{h} px, {w / pad_img.px_per_m * 100:.1f} x {h / pad_img.px_per_m * 100:.1f} cm at {args.dpi:g} dpi")
+    if out.suffix.lower() == ".png":
+        report = verify_printed_pad(layout, pad_img)
+        for line in report.lines:
+            print(line)
+        if not report.ok:
+            _err("the rendered pad does not detect back to its layout")
+            return 1
+    return 0
+
+
+def cmd_detect(args: argparse.Namespace) -> int:
+    import cv2
+
+    from lander.perception.frame import Perception
+
+    mission = _load(args.config) if args.config else MissionConfig()
+    image = cv2.imread(args.image, cv2.IMREAD_GRAYSCALE)
+    if image is None:
+        _err(f"cannot read image {args.image!r} (missing, or not an image OpenCV can decode)")
+        return EXIT_BAD_INPUT
+    perception = Perception(mission)
+    result = perception.process(image, 0.0, None)
+    out: dict[str, Any] = {
+        "markers": [{"id": m.id, "corners": m.corners_px.round(3).tolist()} for m in result.markers],
+        "pad": None,
+    }
+    if result.fix is not None:
+        f = result.fix
+        out["pad"] = {
+            "position_camera_m": [round(float(v), 4) for v in f.position_cam_m],
+            "yaw_deg": round(f.yaw_cam_deg, 2),
+            "reprojection_error_px": round(f.reprojection_error_px, 3),
+            "markers_used": f.markers_used,
+        }
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"{len(out['markers'])} pad marker(s): {[m['id'] for m in out['markers']]}")
+        if out["pad"]:
+            p = out["pad"]
+            print(f"pad at {p['position_camera_m']} m (camera frame), yaw {p['yaw_deg']}°, "
+                  f"reprojection {p['reprojection_error_px']} px, {p['markers_used']} marker(s)")
+        else:
+            print("no pad pose" + (f" ({result.rejection.reason})" if result.rejection else ""))
+    return 0
+
+
+def cmd_sim(args: argparse.Namespace) -> int:
+    from lander.sim.campaign import run_seeds, summarize
+
+    mission = _load(args.config)
+    if mission.sim is None:
+        _err(f"{args.config} has no `sim:` section: nothing to simulate")
+        return EXIT_BAD_INPUT
+    if args.seeds < 1:
+        _err("--seeds must be at least 1")
+        return EXIT_BAD_INPUT
+    seeds = list(range(mission.sim.seed, mission.sim.seed + args.seeds))
+    tty = sys.stderr.isatty() and not args.json
+
+    def progress(done: int, total: int) -> None:
+        if tty:
+            bar = "#" * int(30 * done / total)
+            print(f"\r[{bar:<30}] {done}/{total}", end="" if done < total else "\n", file=sys.stderr)
+
+    results = run_seeds(mission, seeds, jobs=args.jobs, progress=progress)
+    summary = summarize(results)
+    if args.json:
+        print(json.dumps({"runs": [r.as_json() for r in results], "summary": summary}))
+        return 0
+    print(f"mission {mission.name}: {summary['landed']}/{summary['runs']} landed")
+    for r in results:
+        extra = ""
+        if r.touchdown_error_m is not None:
+            extra = f", error {r.touchdown_error_m:.3f} m"
+        if r.time_to_land_s is not None:
+            extra += f", {r.time_to_land_s:.1f} s from first detection"
+        print(f"  seed {r.seed}: {r.outcome}{extra}, retries {r.retries}")
+    t, e = summary["time_to_land_s"], summary["touchdown_error_m"]
+    if t["p50"] is not None:
+        print(f"time to land p50 {t['p50']:.1f} s, p95 {t['p95']:.1f} s; "
+              f"touchdown error p50 {e['p50']:.3f} m, p95 {e['p95']:.3f} m")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="lander", description="Vision-based landing on a moving ground robot.")
+    parser.add_argument("--version", action="version", version=f"lander {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("config", help="check a mission file or print the JSON Schema")
+    p.add_argument("action", choices=["check", "schema"])
+    p.add_argument("file", nargs="?")
+    p.set_defaults(func=cmd_config)
+
+    p = sub.add_parser("pad", help="render the printable pad at true scale (PNG or PDF)")
+    p.add_argument("--pad", help="pad file (default: the thesis pad)")
+    p.add_argument("--out", required=True)
+    p.add_argument("--dpi", type=float, default=300.0)
+    p.set_defaults(func=cmd_pad)
+
+    p = sub.add_parser("detect", help="detect the pad in one image")
+    p.add_argument("image")
+    p.add_argument("--config")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_detect)
+
+    p = sub.add_parser("sim", help="fly the mission's scenario in the lockstep simulator")
+    p.add_argument("--config", required=True)
+    p.add_argument("--seeds", type=int, default=1)
+    p.add_argument("--jobs", type=int, default=1, help="parallel processes")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_sim)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        code: int = args.func(args)
+        return code
+    except ConfigError as exc:
+        for issue in exc.issues:
+            print(str(issue), file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        _err("interrupted")
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,5 @@
+from __future__ import annotations
+
+import cv2
+
+cv2.setNumThreads(1)

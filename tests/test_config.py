@@ -1,0 +1,128 @@
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from lander.cli import main
+from lander.config import ConfigError, MissionConfig, load_calibration, load_mission, load_pad
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _write(tmp_path: Path, text: str, name: str = "m.yaml") -> Path:
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def test_every_shipped_mission_is_valid() -> None:
+    missions = sorted((ROOT / "missions").glob("*.yaml"))
+    assert len(missions) >= 19
+    for path in missions:
+        m = load_mission(path)
+        assert m.sim is not None
+        assert [mk.id for mk in m.pad.markers] == [55, 168, 227, 946]
+
+
+def test_thesis_pad_file_matches_builtin_default() -> None:
+    pad = load_pad(ROOT / "missions/pads/thesis.yaml")
+    default = MissionConfig().pad
+    assert pad.markers == default.markers
+    assert pad.dictionary == "DICT_4X4_1000"
+
+
+def test_unknown_key_reports_path_and_line(tmp_path: Path) -> None:
+    p = _write(tmp_path, "name: x\ncontroller:\n  horizontal:\n    kp_per_s: 1.0\n    kq: 3\n")
+    with pytest.raises(ConfigError) as exc:
+        load_mission(p)
+    [issue] = exc.value.issues
+    assert issue.path == "controller.horizontal.kq"
+    assert issue.line == 5
+    assert "unknown key" in issue.message
+
+
+def test_every_error_is_reported_at_once(tmp_path: Path) -> None:
+    text = (
+        "camera:\n  intrinsics:\n    width_px: 848\n    height_px: 480\n    fx_px: -615\n"
+        "    fy_px: 615\n    cx_px: 424\n    cy_px: 240\nfsm:\n  max_retries: lots\n"
+    )
+    with pytest.raises(ConfigError) as exc:
+        load_mission(_write(tmp_path, text))
+    by_path = {i.path: i for i in exc.value.issues}
+    assert by_path["camera.intrinsics.fx_px"].line == 5
+    assert "greater than 0" in by_path["camera.intrinsics.fx_px"].message
+    assert by_path["fsm.max_retries"].line == 10
+
+
+def test_missing_pad_file_is_a_clear_error(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError) as exc:
+        load_mission(_write(tmp_path, "pad: nowhere.yaml\n"))
+    assert "pad file not found" in str(exc.value)
+    assert exc.value.issues[0].line == 1
+
+
+def test_missing_mission_and_bad_yaml(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="mission file not found"):
+        load_mission(tmp_path / "none.yaml")
+    with pytest.raises(ConfigError, match="not valid YAML") as exc:
+        load_mission(_write(tmp_path, "a: [1, 2\nb: 3\n"))
+    assert exc.value.issues[0].line is not None
+
+
+def test_bad_pad_layout_rejected(tmp_path: Path) -> None:
+    text = "markers:\n  - {id: 5, side_m: 0.1, center_xy_m: [0, 0]}\n  - {id: 5, side_m: 0.1, center_xy_m: [1, 0]}\n"
+    with pytest.raises(ConfigError, match="unique"):
+        load_pad(_write(tmp_path, text, "pad.yaml"))
+    text = "dictionary: DICT_4X4_50\nmarkers:\n  - {id: 55, side_m: 0.1, center_xy_m: [0, 0]}\n"
+    with pytest.raises(ConfigError, match="does not exist"):
+        load_pad(_write(tmp_path, text, "pad.yaml"))
+
+
+def test_opencv_and_ros_calibration_files(tmp_path: Path) -> None:
+    import cv2
+    import numpy as np
+
+    path = tmp_path / "cal.yaml"
+    fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_WRITE)
+    fs.write("image_width", 1280)
+    fs.write("image_height", 720)
+    fs.write("camera_matrix", np.array([[910.0, 0, 640.0], [0, 905.0, 360.0], [0, 0, 1]]))
+    fs.write("distortion_coefficients", np.array([[0.1, -0.2, 0.0, 0.0, 0.05]]))
+    fs.release()
+    intr = load_calibration(path)
+    assert (intr.width_px, intr.fx_px, intr.fy_px, intr.cy_px) == (1280, 910.0, 905.0, 360.0)
+    assert intr.distortion == pytest.approx([0.1, -0.2, 0.0, 0.0, 0.05])
+
+    ros = tmp_path / "ros.yaml"
+    ros.write_text(
+        "image_width: 640\nimage_height: 480\ncamera_name: cam\n"
+        "camera_matrix: {rows: 3, cols: 3, data: [500, 0, 320, 0, 501, 240, 0, 0, 1]}\n"
+        "distortion_model: plumb_bob\n"
+        "distortion_coefficients: {rows: 1, cols: 5, data: [0.01, 0.02, 0, 0, 0]}\n"
+    )
+    intr = load_calibration(ros)
+    assert (intr.width_px, intr.fx_px, intr.fy_px) == (640, 500.0, 501.0)
+    mission = _write(tmp_path, f"camera:\n  calibration_file: {ros.name}\n")
+    assert load_mission(mission).camera.intrinsics.fx_px == 500.0
+
+
+def test_cli_config_check(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["config", "check", str(ROOT / "missions/thesis_moving_1mps.yaml")]) == 0
+    assert capsys.readouterr().out.strip() == "ok"
+    bad = _write(tmp_path, "camera:\n  intrinsics: {width_px: 10, height_px: 10, fx_px: 'a', fy_px: 1, cx_px: 5, cy_px: 5}\n")
+    assert main(["config", "check", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "camera.intrinsics.fx_px" in err and "Traceback" not in err
+    assert main(["config", "check", str(tmp_path / "missing.yaml")]) == 2
+    assert "not found" in capsys.readouterr().err
+
+
+def test_cli_schema_lists_sim_keys(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["config", "schema"]) == 0
+    schema = json.loads(capsys.readouterr().out)
+    defs = schema["$defs"]
+    assert {"seed", "uav", "ugv", "wind", "faults"} <= set(defs["SimConfig"]["properties"])
+    assert {"start_ned_m", "heading_deg", "speed_mps", "path"} <= set(defs["SimUgvConfig"]["properties"])
+    assert {"frame_drop_prob", "extra_latency_s"} <= set(defs["SimFaultsConfig"]["properties"])

@@ -1,0 +1,73 @@
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from lander.config import ControllerConfig, EstimatorConfig
+from lander.control.landing import LandingController
+from lander.estimation.target import TargetFilter
+
+CFG = ControllerConfig()
+anyfloat = st.floats(allow_nan=True, allow_infinity=True, width=64)
+bounded = st.floats(-1e4, 1e4)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(anyfloat, min_size=12, max_size=12), st.floats(0.0, 0.5), st.floats(0.0, 1.0))
+def test_setpoints_are_finite_and_bounded(values: list[float], dt: float, weight: float) -> None:
+    ctrl = LandingController(CFG)
+    arr = np.array(values)
+    out = ctrl.track(arr[0:3], arr[3:6], arr[6:9], arr[9:12], float(values[0]), dt, None, weight)
+    v = out.velocity_ned_mps
+    assert all(math.isfinite(c) for c in v)
+    assert math.hypot(v[0], v[1]) <= CFG.max_horizontal_speed_mps + 1e-9
+    assert -CFG.max_climb_speed_mps - 1e-9 <= v[2] <= CFG.max_descent_speed_mps + 1e-9
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(bounded, min_size=12, max_size=12))
+def test_both_axes_are_controlled(values: list[float]) -> None:
+    # An error purely east gives an east command, purely north a north one (no x-twice-y-never bug).
+    for axis in (0, 1):
+        ctrl = LandingController(CFG)
+        pad = np.zeros(3)
+        pad[axis] = 1.0
+        out = ctrl.track(np.zeros(3), np.zeros(3), pad, np.zeros(3), 0.0, 0.05)
+        assert out.velocity_ned_mps[axis] > 0.0
+        assert abs(out.velocity_ned_mps[1 - axis]) < 1e-12
+
+
+def test_estimator_learns_the_robot_velocity() -> None:
+    f = TargetFilter(EstimatorConfig())
+    rng = np.random.default_rng(0)
+    velocity = np.array([2.0, -1.0, 0.0])
+    for k in range(90):
+        t = k / 30.0
+        z = np.array([1.0, 2.0, -0.28]) + velocity * t + rng.normal(0, 0.03, 3)
+        f.update(t, z, np.eye(3) * 0.03**2, 0.0)
+    est = f.estimate(3.0)
+    assert est is not None
+    assert np.allclose(est.velocity_ned_mps[:2], velocity[:2], atol=0.25)
+    # predicting through a dropout follows the motion
+    later = f.estimate(4.0)
+    assert later is not None
+    assert np.allclose(later.position_ned_m[:2], (np.array([1.0, 2.0]) + velocity[:2] * 4.0), atol=0.25)
+    assert later.age_s > est.age_s
+
+
+def test_estimator_gates_outliers_then_resets_on_a_real_jump() -> None:
+    cfg = EstimatorConfig()
+    f = TargetFilter(cfg)
+    for k in range(30):
+        f.update(k / 30.0, np.array([0.0, 0.0, -0.28]), np.eye(3) * 1e-4, 0.0)
+    res = f.update(1.0, np.array([3.0, 0.0, -0.28]), np.eye(3) * 1e-4, 0.0)
+    assert not res.accepted
+    est = f.estimate(1.0)
+    assert est is not None and abs(est.position_ned_m[0]) < 0.05
+    resets = [f.update(1.0 + k / 30.0, np.array([3.0, 0.0, -0.28]), np.eye(3) * 1e-4, 0.0) for k in range(1, 6)]
+    assert any(r.reset for r in resets)
+    est = f.estimate(1.2)
+    assert est is not None and abs(est.position_ned_m[0] - 3.0) < 0.05

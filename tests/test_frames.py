@@ -1,0 +1,39 @@
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from lander.frames import Attitude, CameraMount, point_frd_to_ned_offset, rot_from_quaternion, rot_from_rpy, rpy_from_rot
+
+
+def test_default_mount_looks_down_with_image_top_forward() -> None:
+    mount = CameraMount()
+    # a point straight along the optical axis is below the camera
+    below = mount.point_cam_to_frd(np.array([0.0, 0.0, 2.0]))
+    assert np.allclose(below, [0.07, 0.0, 2.0])
+    # image right is body right, image down is body backward
+    assert np.allclose(mount.rot_frd_cam @ [1, 0, 0], [0, 1, 0])
+    assert np.allclose(mount.rot_frd_cam @ [0, 1, 0], [-1, 0, 0])
+    p = np.array([0.3, -0.2, 4.0])
+    assert np.allclose(mount.point_frd_to_cam(mount.point_cam_to_frd(p)), p)
+
+
+def test_tilted_vehicle_gets_true_ned_offset() -> None:
+    # Vehicle pitched nose-up 10°: a pad straight below in NED appears ahead... compensated here.
+    att = Attitude(0.0, math.radians(10.0), math.radians(30.0))
+    offset_ned = np.array([0.0, 0.0, 5.0])
+    offset_frd = att.rot_ned_frd().T @ offset_ned
+    assert abs(offset_frd[0]) > 0.5  # the camera sees it displaced
+    assert np.allclose(point_frd_to_ned_offset(offset_frd, att), offset_ned)
+
+
+def test_euler_and_quaternion_agree() -> None:
+    roll, pitch, yaw = 0.1, -0.2, 2.5
+    rot = rot_from_rpy(roll, pitch, yaw)
+    assert np.allclose(rpy_from_rot(rot), (roll, pitch, yaw))
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    q = (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
+    assert np.allclose(rot_from_quaternion(*q), rot)

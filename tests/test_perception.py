@@ -1,0 +1,131 @@
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from lander.config import MissionConfig
+from lander.frames import Attitude
+from lander.perception.detector import MarkerDetection
+from lander.perception.frame import Perception
+from lander.perception.layout import PadLayout, render_pad
+from tests.perception_scenes import make_scenes
+
+MISSION = MissionConfig()
+
+
+@pytest.fixture(scope="module")
+def perception() -> Perception:
+    return Perception(MISSION)
+
+
+@pytest.fixture(scope="module")
+def scenes(perception: Perception):  # type: ignore[no-untyped-def]
+    return make_scenes(MISSION, perception, [0.5, 0.8, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0], 12, seed=3)
+
+
+def test_pad_found_and_accurate_from_half_a_metre_to_eight(perception: Perception, scenes) -> None:  # type: ignore[no-untyped-def]
+    errors = []
+    for s in scenes:
+        res = perception.process(s.image, 0.0, s.attitude)
+        should_find = any(px >= 15.0 for px in s.visible_marker_px.values())
+        if should_find:
+            assert res.fix is not None, f"pad not found at {s.distance_m:.1f} m ({s.visible_marker_px})"
+        if res.fix is not None:
+            errors.append(float(np.linalg.norm(res.fix.offset_ned_m - s.true_offset_ned_m)) / s.distance_m)
+    assert len(errors) >= 0.9 * len(scenes)
+    assert float(np.median(errors)) <= 0.01
+    assert max(errors) <= 0.03
+
+
+def test_foreign_ids_are_never_reported(perception: Perception) -> None:
+    # A board of foreign DICT_4X4_1000 markers (including 612, two bits from 168) at many sizes.
+    dictionary = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_1000)
+    rng = np.random.default_rng(1)
+    foreign = [612, *rng.choice([i for i in range(1000) if i not in (55, 168, 227, 946)], 40, replace=False)]
+    reported = set()
+    for size in (12, 16, 20, 30, 60):
+        img = np.full((480, 848), 255, np.uint8)
+        for k, mid in enumerate(foreign):
+            x, y = 10 + (k % 20) * (size + 10), 10 + (k // 20) * (size + 10)
+            if x + size < 848 and y + size < 480:
+                img[y : y + size, x : x + size] = cv2.aruco.generateImageMarker(dictionary, int(mid), size)
+        img = cv2.GaussianBlur(img, (3, 3), 0.8)
+        reported |= {m.id for m in perception.detector.detect(img)}
+    assert reported <= set(perception.layout.ids)
+    assert not reported
+
+
+def test_single_marker_gives_a_pose(perception: Perception, scenes) -> None:  # type: ignore[no-untyped-def]
+    s = next(s for s in scenes if 2.0 <= s.distance_m <= 3.1)
+    markers = perception.detector.detect(s.image)
+    for m in markers:
+        res = perception.from_markers([m], 0.0, s.attitude)
+        assert res.fix is not None and res.fix.markers_used == 1
+        assert np.linalg.norm(res.fix.offset_ned_m - s.true_offset_ned_m) < 0.03 * s.distance_m
+
+
+def test_switching_markers_does_not_jump(perception: Perception, scenes) -> None:  # type: ignore[no-untyped-def]
+    # The same frame estimated from every subset of its markers: the pad centre must agree.
+    steps = []
+    for s in scenes:
+        if not 1.0 <= s.distance_m <= 3.5:
+            continue
+        markers = perception.detector.detect(s.image)
+        if len(markers) < 3:
+            continue
+        full = perception.from_markers(markers, 0.0, s.attitude).fix
+        assert full is not None
+        for drop in markers:
+            subset = [m for m in markers if m is not drop]
+            part = perception.from_markers(subset, 0.0, s.attitude).fix
+            assert part is not None
+            steps.append(float(np.linalg.norm(part.offset_ned_m - full.offset_ned_m)) / s.distance_m)
+    assert steps, "no frame with three or more markers"
+    assert max(steps) < 0.01  # a marker leaving or joining moves the estimate by < 1 % of range
+
+
+def test_flip_resolved_by_gravity(perception: Perception) -> None:
+    # Straight above at 3 m, 40 noisy frames: the pad's normal must always face up in NED.
+    scenes = make_scenes(MISSION, perception, [3.0], 40, seed=9, max_tilt_deg=2.0)
+    for s in scenes:
+        res = perception.process(s.image, 0.0, s.attitude)
+        assert res.fix is not None
+        rot_ned_cam = s.attitude.rot_ned_frd() @ perception.mount.rot_frd_cam
+        normal_ned = rot_ned_cam @ res.fix.rot_cam_pad[:, 2]
+        assert normal_ned[2] < -0.97  # within ~14° of straight up, never flipped
+
+
+def test_covariance_grows_with_range(perception: Perception) -> None:
+    near = make_scenes(MISSION, perception, [1.0], 5, seed=4)
+    far = make_scenes(MISSION, perception, [6.0], 5, seed=4)
+    def mean_std(scs) -> float:  # type: ignore[no-untyped-def]
+        stds = []
+        for s in scs:
+            fix = perception.process(s.image, 0.0, s.attitude).fix
+            assert fix is not None
+            stds.append(math.sqrt(np.trace(fix.covariance_ned_m2)))
+        return float(np.mean(stds))
+    assert mean_std(far) > 5 * mean_std(near)
+
+
+def test_rejects_bad_geometry(perception: Perception) -> None:
+    # The corners of marker 946 scrambled: no pose may come out of it
+    bad = MarkerDetection(946, np.array([[100.0, 100.0], [300.0, 110.0], [120.0, 300.0], [310.0, 290.0]]))
+    res = perception.from_markers([bad], 0.0, Attitude())
+    assert res.fix is None and res.rejection is not None
+    unknown = MarkerDetection(7, np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]]))
+    assert perception.from_markers([unknown], 0.0, None).fix is None
+
+
+def test_rendered_pad_detects_back_at_true_scale() -> None:
+    from lander.perception.verify import verify_printed_pad
+
+    layout = PadLayout.from_config(MISSION.pad)
+    img = render_pad(layout, 300 / 0.0254)
+    report = verify_printed_pad(layout, img)
+    assert report.ok, report.lines
+    for mid, size in report.sizes_m.items():
+        assert size == pytest.approx(layout.side_m[mid], rel=0.005)

@@ -1,0 +1,138 @@
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from lander.cli import main
+from lander.config import MissionConfig, SimConfig, SimFaultsConfig, SimUgvConfig, UgvPath, load_mission
+from lander.fsm import Phase
+from lander.pipeline import TickInputs, TickOutput
+from lander.sim.lockstep import World, run_landing
+from lander.telemetry import Command, FlightMode
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _phases(result) -> list[tuple[Phase, Phase]]:  # type: ignore[no-untyped-def]
+    return [(t.source, t.target) for t in result.transitions]
+
+
+@pytest.mark.parametrize("name", ["thesis_stationary_1", "thesis_moving_1mps", "thesis_diagonal_2mps"])
+def test_thesis_scenarios_land_on_the_pad(name: str) -> None:
+    mission = load_mission(ROOT / f"missions/{name}.yaml")
+    result = run_landing(mission, seed=1)
+    assert result.outcome == "landed"
+    assert result.touchdown_error_m is not None and result.touchdown_error_m <= 0.10
+    assert result.touchdown_rel_speed_mps is not None
+    assert result.touchdown_rel_speed_mps[0] <= 0.5 and result.touchdown_rel_speed_mps[1] <= 1.5
+    assert result.final_phase is Phase.DONE
+    assert (Phase.DESCEND, Phase.COMMIT) in _phases(result)
+    assert (Phase.DISARM, Phase.DONE) in _phases(result)
+
+
+def test_same_seed_same_flight_bit_for_bit() -> None:
+    mission = load_mission(ROOT / "missions/thesis_moving_1mps.yaml")
+    a: list[TickOutput] = []
+    b: list[TickOutput] = []
+    run_landing(mission, 4, on_tick=lambda i, o, w: a.append(o))
+    run_landing(mission, 4, on_tick=lambda i, o, w: b.append(o))
+    assert len(a) == len(b) > 100
+    assert [(o.setpoint, o.phase, o.command) for o in a] == [(o.setpoint, o.phase, o.command) for o in b]
+
+
+def test_never_descends_without_a_fresh_detection() -> None:
+    mission = load_mission(ROOT / "missions/thesis_moving_2mps.yaml")
+    fresh_s = mission.fsm.fresh_fix_max_age_s
+    violations = []
+
+    def check(inp: TickInputs, out: TickOutput, world: World) -> None:
+        p = out.phase
+        if out.setpoint is None or p in (Phase.COMMIT, Phase.TOUCHDOWN, Phase.DISARM):
+            return
+        est = out.record.estimate
+        descending = out.setpoint.velocity_ned_mps[2] > 0.3
+        if descending and (est is None or est.age_s > fresh_s):
+            violations.append((inp.time_s, p, out.setpoint))
+
+    result = run_landing(mission, 2, on_tick=check)
+    assert result.outcome == "landed"
+    assert not violations, violations[:5]
+
+
+def test_lost_target_predicts_then_climbs_and_researches() -> None:
+    base = load_mission(ROOT / "missions/thesis_moving_1mps.yaml")
+    assert base.sim is not None
+    sim = base.sim.model_copy(update={"faults": SimFaultsConfig(camera_freeze_at_s=4.0, camera_freeze_for_s=3.0)})
+    result = run_landing(base.model_copy(update={"sim": sim}), 0)
+    pairs = _phases(result)
+    assert (Phase.LOST, Phase.REACQUIRE) in pairs
+    lost = next(t for t in result.transitions if t.target is Phase.LOST and t.time_s >= 4.0)
+    expired = next(t for t in result.transitions if t.target is Phase.REACQUIRE)
+    assert expired.time_s - lost.time_s == pytest.approx(base.fsm.lost_timeout_s, abs=0.3)
+    assert result.retries >= 1
+    assert all(t.reason for t in result.transitions)
+
+
+def test_retries_exhausted_aborts() -> None:
+    base = load_mission(ROOT / "missions/thesis_moving_1mps.yaml")
+    assert base.sim is not None
+    sim = base.sim.model_copy(update={"faults": SimFaultsConfig(camera_freeze_at_s=4.0, camera_freeze_for_s=60.0)})
+    fsm = base.fsm.model_copy(update={"max_retries": 0})
+    result = run_landing(base.model_copy(update={"sim": sim, "fsm": fsm}), 0)
+    assert result.outcome == "aborted"
+    assert result.transitions[-1].target is Phase.ABORT
+    assert result.transitions[-1].reason == "no retries left"
+
+
+def test_search_timeout_and_battery_abort() -> None:
+    far = MissionConfig(
+        sim=SimConfig(timeout_s=40.0, ugv=SimUgvConfig(start_ned_m=(30.0, 30.0), path=UgvPath.STATIONARY))
+    )
+    far = far.model_copy(update={"fsm": far.fsm.model_copy(update={"search_timeout_s": 5.0})})
+    result = run_landing(far, 0)
+    assert result.outcome == "aborted"
+    assert (Phase.SEARCH, Phase.ABORT) in _phases(result)
+    assert result.transitions[-1].reason == "no pad found within the search time"
+
+    drain = MissionConfig(sim=SimConfig(faults=SimFaultsConfig(battery_drain_per_s=0.2)))
+    result = run_landing(drain, 0)
+    assert result.outcome == "aborted"
+    assert result.transitions[-1].reason == "battery below the abort threshold"
+
+
+def test_pilot_takeover_stops_commanding_at_once() -> None:
+    mission = load_mission(ROOT / "missions/thesis_stationary_9.yaml")
+    outputs: list[TickOutput] = []
+
+    def takeover(inp: TickInputs, out: TickOutput, world: World) -> None:
+        outputs.append(out)
+        if inp.time_s >= 3.0:
+            world.flight_mode = FlightMode.POSCTL
+
+    result = run_landing(mission, 0, on_tick=takeover)
+    released = [o for o in outputs if o.phase is Phase.RELEASED]
+    assert released, "the takeover was not noticed"
+    # noticed on the next telemetry sample and tick: well within 0.1 s, and nothing sent after
+    assert released[0].time_s - 3.0 <= 0.1
+    assert all(o.setpoint is None and o.command is Command.RELEASE for o in released)
+    assert all(o.setpoint is not None for o in outputs if o.time_s < 3.0)
+    assert result.final_phase is Phase.RELEASED
+    assert result.outcome == "aborted"
+
+
+def test_cli_sim_json(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["sim", "--config", str(ROOT / "missions/thesis_stationary_9.yaml"), "--seeds", "2", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert [r["seed"] for r in out["runs"]] == [0, 1]
+    assert set(out["runs"][0]) == {"seed", "outcome", "time_to_land_s", "touchdown_error_m", "touchdown_rel_speed_mps", "retries"}
+    assert out["summary"]["runs"] == 2 and out["summary"]["landed"] == 2
+    assert set(out["summary"]["time_to_land_s"]) == {"p50", "p95"}
+
+
+def test_cli_sim_without_sim_section(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    p = tmp_path / "live.yaml"
+    p.write_text("name: live\n")
+    assert main(["sim", "--config", str(p)]) == 2
+    assert "no `sim:` section" in capsys.readouterr().err
