@@ -32,7 +32,8 @@ def main() -> int:
         t, e = s["time_to_land_s"], s["touchdown_error_m"]
         fmt = lambda v: "-" if v is None else f"{v:.3f}"  # noqa: E731
         print(
-            f"{mission.name:24s} landed {s['landed']:2d}/{s['runs']:2d}  time p50 {fmt(t['p50'])} p95 {fmt(t['p95'])} s"
+            f"{mission.name:24s} landed {s['landed']:2d}/{s['runs']:2d}"
+            f"  time p50 {fmt(t['p50'])} p95 {fmt(t['p95'])} s"
             f"  error p50 {fmt(e['p50'])} p95 {fmt(e['p95'])} m  {outcomes}",
             flush=True,
         )

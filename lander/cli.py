@@ -47,7 +47,10 @@ def cmd_pad(args: argparse.Namespace) -> int:
         _err(f"cannot write {out}: {exc}")
         return EXIT_BAD_INPUT
     h, w = pad_img.image.shape
-    print(f"wrote {out}: {w}x{h} px, {w / pad_img.px_per_m * 100:.1f} x {h / pad_img.px_per_m * 100:.1f} cm at {args.dpi:g} dpi")
+    print(
+        f"wrote {out}: {w}x{h} px, {w / pad_img.px_per_m * 100:.1f} x {h / pad_img.px_per_m * 100:.1f} cm"
+        f" at {args.dpi:g} dpi"
+    )
     if out.suffix.lower() == ".png":
         report = verify_printed_pad(layout, pad_img)
         for line in report.lines:
@@ -60,16 +63,17 @@ def cmd_pad(args: argparse.Namespace) -> int:
 
 def cmd_detect(args: argparse.Namespace) -> int:
     import cv2
+    import numpy as np
 
     from lander.perception.frame import Perception
 
     mission = _load(args.config) if args.config else MissionConfig()
-    image = cv2.imread(args.image, cv2.IMREAD_GRAYSCALE)
-    if image is None:
+    raw = cv2.imread(args.image, cv2.IMREAD_GRAYSCALE)
+    if raw is None:
         _err(f"cannot read image {args.image!r} (missing, or not an image OpenCV can decode)")
         return EXIT_BAD_INPUT
     perception = Perception(mission)
-    result = perception.process(image, 0.0, None)
+    result = perception.process(np.asarray(raw, np.uint8), 0.0, None)
     out: dict[str, Any] = {
         "markers": [{"id": m.id, "corners": m.corners_px.round(3).tolist()} for m in result.markers],
         "pad": None,
@@ -88,8 +92,10 @@ def cmd_detect(args: argparse.Namespace) -> int:
         print(f"{len(out['markers'])} pad marker(s): {[m['id'] for m in out['markers']]}")
         if out["pad"]:
             p = out["pad"]
-            print(f"pad at {p['position_camera_m']} m (camera frame), yaw {p['yaw_deg']}°, "
-                  f"reprojection {p['reprojection_error_px']} px, {p['markers_used']} marker(s)")
+            print(
+                f"pad at {p['position_camera_m']} m (camera frame), yaw {p['yaw_deg']}°, "
+                f"reprojection {p['reprojection_error_px']} px, {p['markers_used']} marker(s)"
+            )
         else:
             print("no pad pose" + (f" ({result.rejection.reason})" if result.rejection else ""))
     return 0
@@ -128,13 +134,17 @@ def cmd_sim(args: argparse.Namespace) -> int:
         print(f"  seed {r.seed}: {r.outcome}{extra}, retries {r.retries}")
     t, e = summary["time_to_land_s"], summary["touchdown_error_m"]
     if t["p50"] is not None:
-        print(f"time to land p50 {t['p50']:.1f} s, p95 {t['p95']:.1f} s; "
-              f"touchdown error p50 {e['p50']:.3f} m, p95 {e['p95']:.3f} m")
+        print(
+            f"time to land p50 {t['p50']:.1f} s, p95 {t['p95']:.1f} s; "
+            f"touchdown error p50 {e['p50']:.3f} m, p95 {e['p95']:.3f} m"
+        )
     return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="lander", description="Vision-based landing on a moving ground robot.")
+    parser = argparse.ArgumentParser(
+        prog="lander", description="Vision-based landing on a moving ground robot."
+    )
     parser.add_argument("--version", action="version", version=f"lander {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 

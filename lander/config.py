@@ -52,11 +52,28 @@ def _thesis_markers() -> list[MarkerConfig]:
 
 
 ARUCO_DICTIONARIES = (
-    "DICT_4X4_50 DICT_4X4_100 DICT_4X4_250 DICT_4X4_1000 DICT_5X5_50 DICT_5X5_100 DICT_5X5_250 "
-    "DICT_5X5_1000 DICT_6X6_50 DICT_6X6_100 DICT_6X6_250 DICT_6X6_1000 DICT_7X7_50 DICT_7X7_100 "
-    "DICT_7X7_250 DICT_7X7_1000 DICT_ARUCO_ORIGINAL DICT_APRILTAG_16h5 DICT_APRILTAG_25h9 "
-    "DICT_APRILTAG_36h10 DICT_APRILTAG_36h11"
-).split()
+    "DICT_4X4_50",
+    "DICT_4X4_100",
+    "DICT_4X4_250",
+    "DICT_4X4_1000",
+    "DICT_5X5_50",
+    "DICT_5X5_100",
+    "DICT_5X5_250",
+    "DICT_5X5_1000",
+    "DICT_6X6_50",
+    "DICT_6X6_100",
+    "DICT_6X6_250",
+    "DICT_6X6_1000",
+    "DICT_7X7_50",
+    "DICT_7X7_100",
+    "DICT_7X7_250",
+    "DICT_7X7_1000",
+    "DICT_ARUCO_ORIGINAL",
+    "DICT_APRILTAG_16h5",
+    "DICT_APRILTAG_25h9",
+    "DICT_APRILTAG_36h10",
+    "DICT_APRILTAG_36h11",
+)
 _DICT_SIZES = {"50": 50, "100": 100, "250": 250, "1000": 1000, "ORIGINAL": 1024}
 
 
@@ -160,7 +177,9 @@ class CameraConfig(_Model):
     )
     mount: MountConfig = Field(default_factory=MountConfig)
     frame_rate_hz: Annotated[float, Field(gt=0.0, le=1000.0)] = 30.0
-    source: str = Field("sim", description="'sim', a device index, /dev/videoN, a video file or a GStreamer pipeline")
+    source: str = Field(
+        "sim", description="'sim', a device index, /dev/videoN, a video file or a GStreamer pipeline"
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -172,7 +191,9 @@ class PerceptionConfig(_Model):
     min_marker_perimeter_rate: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.02
     corner_refinement: Literal["none", "subpix", "contour", "edges"] = "edges"
     max_reprojection_error_px: PositiveFloat = 2.5
-    min_pose_marker_px: NonNegFloat = Field(13.0, description="markers smaller than this join the PnP only alone")
+    min_pose_marker_px: NonNegFloat = Field(
+        13.0, description="markers smaller than this join the PnP only alone"
+    )
     pixel_noise_floor_px: PositiveFloat = Field(0.3, description="minimum corner noise assumed in covariance")
     max_flip_error_ratio: Annotated[float, Field(ge=1.0)] = Field(
         3.0, description="a flip candidate is kept while its error is within this ratio of the best"
@@ -196,8 +217,12 @@ class EstimatorConfig(_Model):
     measurement_std_floor_m: PositiveFloat = 0.01
     attitude_std_deg: NonNegFloat = Field(0.3, description="attitude error at capture, adds range×σ to R")
     vehicle_position_std_m: NonNegFloat = Field(0.03, description="telemetry position noise, adds to R")
-    feedforward_full_below_mps: PositiveFloat = Field(0.4, description="velocity σ under which feed-forward is full")
-    feedforward_zero_above_mps: PositiveFloat = Field(1.5, description="velocity σ over which feed-forward is off")
+    feedforward_full_below_mps: PositiveFloat = Field(
+        0.4, description="velocity σ under which feed-forward is full"
+    )
+    feedforward_zero_above_mps: PositiveFloat = Field(
+        1.5, description="velocity σ over which feed-forward is off"
+    )
 
 
 class PidConfig(_Model):
@@ -205,7 +230,9 @@ class PidConfig(_Model):
 
     kp_per_s: NonNegFloat = 1.0
     ki_per_s2: NonNegFloat = 0.3
-    kd: Annotated[float, Field(ge=0.0, allow_inf_nan=False, description="dimensionless ((m/s) per (m/s))")] = 0.1
+    kd: Annotated[
+        float, Field(ge=0.0, allow_inf_nan=False, description="dimensionless ((m/s) per (m/s))")
+    ] = 0.1
     integral_limit_mps: NonNegFloat = 1.0
     output_limit_mps: PositiveFloat = 4.0
 
@@ -315,7 +342,9 @@ class SimCameraConfig(_Model):
     latency_s: NonNegFloat = Field(0.04, description="capture to detection available")
     noise_std: NonNegFloat = Field(3.0, description="pixel noise, grey levels")
     motion_blur: bool = True
-    exposure_s: Annotated[float, Field(ge=0.0, le=0.1)] = Field(0.004, description="motion blur = image speed × exposure")
+    exposure_s: Annotated[float, Field(ge=0.0, le=0.1)] = Field(
+        0.004, description="motion blur = image speed × exposure"
+    )
     ground_texture: bool = True
 
 
@@ -362,8 +391,12 @@ class ConnectionConfig(_Model):
     @field_validator("url")
     @classmethod
     def _scheme(cls, value: str) -> str:
-        if not value.startswith(("udpin://", "udpout://", "udp://", "tcpin://", "tcpout://", "tcp://", "serial://")):
-            raise ValueError("connection url must start with udpin://, udpout://, tcpin://, tcpout:// or serial://")
+        if not value.startswith(
+            ("udpin://", "udpout://", "udp://", "tcpin://", "tcpout://", "tcp://", "serial://")
+        ):
+            raise ValueError(
+                "connection url must start with udpin://, udpout://, tcpin://, tcpout:// or serial://"
+            )
         return value
 
 
@@ -418,10 +451,14 @@ def _node_at(node: yaml.Node | None, loc: Sequence[str | int]) -> yaml.Node | No
     """The deepest YAML node along ``loc`` (for its line number)."""
     for key in loc:
         if isinstance(node, yaml.MappingNode):
-            nxt = next((v for k, v in node.value if isinstance(k, yaml.ScalarNode) and k.value == str(key)), None)
+            nxt = next(
+                (v for k, v in node.value if isinstance(k, yaml.ScalarNode) and k.value == str(key)), None
+            )
             if nxt is None:
                 # an unknown key: point at the key itself
-                knode = next((k for k, _ in node.value if isinstance(k, yaml.ScalarNode) and k.value == str(key)), None)
+                knode = next(
+                    (k for k, _ in node.value if isinstance(k, yaml.ScalarNode) and k.value == str(key)), None
+                )
                 return knode or node
             node = nxt
         elif isinstance(node, yaml.SequenceNode) and isinstance(key, int) and key < len(node.value):
@@ -472,7 +509,9 @@ def _dotted(loc: Sequence[str | int]) -> str:
     return out
 
 
-def _validate(model: type[_Model], data: Any, node: yaml.Node | None, file: str, prefix: Sequence[str | int] = ()) -> Any:
+def _validate(
+    model: type[_Model], data: Any, node: yaml.Node | None, file: str, prefix: Sequence[str | int] = ()
+) -> Any:
     try:
         return model.model_validate(data)
     except ValidationError as exc:
@@ -503,7 +542,7 @@ def load_calibration(path: str | Path) -> IntrinsicsConfig:
     text = p.read_text(encoding="utf-8", errors="replace")
     if text.lstrip().startswith("%YAML:1.0") or "!!opencv-matrix" in text:
         return _load_opencv_calibration(p)
-    data, node = _read_yaml(p, "calibration file")
+    data, _ = _read_yaml(p, "calibration file")
     if not isinstance(data, dict) or "camera_matrix" not in data:
         raise ConfigError([ConfigIssue("", 1, "neither an OpenCV nor a ROS camera_info calibration", str(p))])
     try:
@@ -519,7 +558,9 @@ def load_calibration(path: str | Path) -> IntrinsicsConfig:
             "distortion": dist,
         }
     except (KeyError, IndexError, TypeError, ValueError) as exc:
-        raise ConfigError([ConfigIssue("", None, f"incomplete ROS camera_info calibration: {exc}", str(p))]) from None
+        raise ConfigError(
+            [ConfigIssue("", None, f"incomplete ROS camera_info calibration: {exc}", str(p))]
+        ) from None
     intr: IntrinsicsConfig = _validate(IntrinsicsConfig, raw, None, str(p))
     return intr
 
@@ -588,7 +629,9 @@ def load_mission(path: str | Path) -> MissionConfig:
             )
         else:
             try:
-                camera["intrinsics"] = load_calibration(base / camera["calibration_file"]).model_dump(mode="json")
+                camera["intrinsics"] = load_calibration(base / camera["calibration_file"]).model_dump(
+                    mode="json"
+                )
             except ConfigError as exc:
                 line = _line_of(node, ["camera", "calibration_file"])
                 issues += [ConfigIssue("camera.calibration_file", line, str(i), str(p)) for i in exc.issues]

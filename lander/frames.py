@@ -98,16 +98,18 @@ class CameraMount:
     rot_frd_cam: Mat = field(default_factory=ROT_FRD_CAM_DOWN.copy)
 
     @staticmethod
-    def from_config(position_frd_m: tuple[float, float, float], tilt_rpy_deg: tuple[float, float, float]) -> CameraMount:
+    def from_config(
+        position_frd_m: tuple[float, float, float], tilt_rpy_deg: tuple[float, float, float]
+    ) -> CameraMount:
         """A mount tilted by ``tilt_rpy_deg`` (about body axes) away from looking straight down."""
         r, p, y = (math.radians(a) for a in tilt_rpy_deg)
         return CameraMount(position_frd_m, rot_from_rpy(r, p, y) @ ROT_FRD_CAM_DOWN)
 
     def point_cam_to_frd(self, p_cam: Vec) -> Vec:
-        return self.rot_frd_cam @ p_cam + np.asarray(self.position_frd_m)
+        return np.asarray(self.rot_frd_cam @ p_cam + np.asarray(self.position_frd_m), np.float64)
 
     def point_frd_to_cam(self, p_frd: Vec) -> Vec:
-        return self.rot_frd_cam.T @ (p_frd - np.asarray(self.position_frd_m))
+        return np.asarray(self.rot_frd_cam.T @ (p_frd - np.asarray(self.position_frd_m)), np.float64)
 
 
 def point_frd_to_ned_offset(p_frd: Vec, attitude: Attitude) -> Vec:

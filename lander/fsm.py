@@ -30,8 +30,17 @@ class Phase(StrEnum):
 
 TERMINAL: frozenset[Phase] = frozenset({Phase.DONE, Phase.ABORT, Phase.RELEASED})
 AIRBORNE: frozenset[Phase] = frozenset(
-    {Phase.TAKEOFF, Phase.GOTO_SEARCH, Phase.SEARCH, Phase.TRACK, Phase.DESCEND, Phase.COMMIT,
-     Phase.LOST, Phase.REACQUIRE, Phase.GO_AROUND}
+    {
+        Phase.TAKEOFF,
+        Phase.GOTO_SEARCH,
+        Phase.SEARCH,
+        Phase.TRACK,
+        Phase.DESCEND,
+        Phase.COMMIT,
+        Phase.LOST,
+        Phase.REACQUIRE,
+        Phase.GO_AROUND,
+    }
 )
 # Phases in which the pad counts as being followed (for retries and lost-target handling).
 FOLLOWING: frozenset[Phase] = frozenset({Phase.TRACK, Phase.DESCEND, Phase.GO_AROUND})

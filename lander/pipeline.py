@@ -24,8 +24,8 @@ from lander.control.landing import (
 )
 from lander.control.pid import clamp
 from lander.estimation.target import PositionHistory, TargetEstimate, TargetFilter, UpdateResult
-from lander.fsm import AIRBORNE, Observations, Phase, StateMachine, Transition
 from lander.frames import wrap_angle_rad
+from lander.fsm import AIRBORNE, Observations, Phase, StateMachine, Transition
 from lander.perception.frame import FrameResult
 from lander.telemetry import Command, FlightMode, LandedState, Setpoint, Telemetry
 
@@ -95,12 +95,18 @@ class LandingPipeline:
     # ------------------------------------------------------------------ helpers
     def _fix_fresh(self, now_s: float) -> bool:
         cfg = self.mission.fsm
-        return self.last_fix_capture_s is not None and now_s - self.last_fix_capture_s <= cfg.fresh_fix_max_age_s
+        return (
+            self.last_fix_capture_s is not None and now_s - self.last_fix_capture_s <= cfg.fresh_fix_max_age_s
+        )
 
     def step(self, inputs: TickInputs) -> TickOutput:
         t = inputs.time_s
         tel = inputs.telemetry
-        dt = 1.0 / self.mission.connection.setpoint_rate_hz if self.last_time_s is None else t - self.last_time_s
+        dt = (
+            1.0 / self.mission.connection.setpoint_rate_hz
+            if self.last_time_s is None
+            else t - self.last_time_s
+        )
         dt = clamp(dt, 0.0, 0.5)
         self.last_time_s = t
         if tel.flight_mode is FlightMode.OFFBOARD:
@@ -149,7 +155,11 @@ class LandingPipeline:
         if not np.all(np.isfinite(pad_ned)):
             return None
         result = self.filter.update(
-            fix.capture_time_s, pad_ned, fix.covariance_ned_m2, fix.yaw_ned_deg, float(np.linalg.norm(fix.offset_ned_m))
+            fix.capture_time_s,
+            pad_ned,
+            fix.covariance_ned_m2,
+            fix.yaw_ned_deg,
+            float(np.linalg.norm(fix.offset_ned_m)),
         )
         if result.accepted:
             self.last_fix_capture_s = fix.capture_time_s
@@ -181,7 +191,11 @@ class LandingPipeline:
             err_now = float(math.hypot(offset[0], offset[1]))
             low = height <= c.commit_height_m
             commit_ok = (
-                phase is Phase.DESCEND and low and fresh and err_now <= c.commit_radius_m and miss <= c.pad_radius_m
+                phase is Phase.DESCEND
+                and low
+                and fresh
+                and err_now <= c.commit_radius_m
+                and miss <= c.pad_radius_m
             )
             if phase is Phase.DESCEND and low and not commit_ok:
                 if self.low_misaligned_since_s is None:
@@ -218,9 +232,12 @@ class LandingPipeline:
             miss_predicted=miss_predicted,
             climb_done=climb_done,
             retries_exhausted=out_of_retries
-            and ((phase is Phase.LOST and not prediction_valid) or (phase is Phase.DESCEND and miss_predicted)),
+            and (
+                (phase is Phase.LOST and not prediction_valid) or (phase is Phase.DESCEND and miss_predicted)
+            ),
             search_timed_out=phase is Phase.SEARCH and self.fsm.time_in_phase_s(t) > m.fsm.search_timeout_s,
-            disarm_delay_done=phase is Phase.TOUCHDOWN and self.fsm.time_in_phase_s(t) >= m.fsm.disarm_delay_s,
+            disarm_delay_done=phase is Phase.TOUCHDOWN
+            and self.fsm.time_in_phase_s(t) >= m.fsm.disarm_delay_s,
         )
         return obs, height, err_h, miss
 

@@ -24,8 +24,14 @@ class Scene:
 
 
 def make_scenes(
-    mission: MissionConfig, perception: Perception, distances_m: list[float], per_distance: int, seed: int = 0,
-    max_tilt_deg: float = 10.0, noise_std: float = 3.0, max_blur_px: float = 2.0,
+    mission: MissionConfig,
+    perception: Perception,
+    distances_m: list[float],
+    per_distance: int,
+    seed: int = 0,
+    max_tilt_deg: float = 10.0,
+    noise_std: float = 3.0,
+    max_blur_px: float = 2.0,
 ) -> list[Scene]:
     intr = mission.camera.intrinsics
     renderer = PadRenderer(intr, perception.mount, perception.layout, seed=seed, noise_std=noise_std)
@@ -42,7 +48,11 @@ def make_scenes(
             pad = np.array([0.0, 0.0, -0.28])
             heading = rng.uniform(-math.pi, math.pi)
             lateral = rng.uniform(-0.25, 0.25, 2) * dist
-            uav = pad + np.array([lateral[0], lateral[1], -dist]) - rot @ np.asarray(perception.mount.position_frd_m)
+            uav = (
+                pad
+                + np.array([lateral[0], lateral[1], -dist])
+                - rot @ np.asarray(perception.mount.position_frd_m)
+            )
             blur = (rng.uniform(0, max_blur_px), rng.uniform(0, max_blur_px))
             img = renderer.render(uav, rot, pad, heading, rng, blur)
             cam = renderer.camera_pose(uav, rot)
@@ -53,7 +63,12 @@ def make_scenes(
                 if np.any(p[2] <= 0):
                     continue
                 uv = (p[:2] / p[2]).T
-                inside = np.all((uv[:, 0] >= 2) & (uv[:, 0] <= intr.width_px - 3) & (uv[:, 1] >= 2) & (uv[:, 1] <= intr.height_px - 3))
+                inside = np.all(
+                    (uv[:, 0] >= 2)
+                    & (uv[:, 0] <= intr.width_px - 3)
+                    & (uv[:, 1] >= 2)
+                    & (uv[:, 1] <= intr.height_px - 3)
+                )
                 if inside:
                     visible[mid] = float(np.mean(np.linalg.norm(uv - np.roll(uv, -1, axis=0), axis=1)))
             scenes.append(Scene(img, att, pad - uav, float(np.linalg.norm(pad - uav)), visible))

@@ -72,7 +72,10 @@ def test_missing_mission_and_bad_yaml(tmp_path: Path) -> None:
 
 
 def test_bad_pad_layout_rejected(tmp_path: Path) -> None:
-    text = "markers:\n  - {id: 5, side_m: 0.1, center_xy_m: [0, 0]}\n  - {id: 5, side_m: 0.1, center_xy_m: [1, 0]}\n"
+    text = (
+        "markers:\n  - {id: 5, side_m: 0.1, center_xy_m: [0, 0]}\n"
+        "  - {id: 5, side_m: 0.1, center_xy_m: [1, 0]}\n"
+    )
     with pytest.raises(ConfigError, match="unique"):
         load_pad(_write(tmp_path, text, "pad.yaml"))
     text = "dictionary: DICT_4X4_50\nmarkers:\n  - {id: 55, side_m: 0.1, center_xy_m: [0, 0]}\n"
@@ -111,7 +114,10 @@ def test_opencv_and_ros_calibration_files(tmp_path: Path) -> None:
 def test_cli_config_check(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["config", "check", str(ROOT / "missions/thesis_moving_1mps.yaml")]) == 0
     assert capsys.readouterr().out.strip() == "ok"
-    bad = _write(tmp_path, "camera:\n  intrinsics: {width_px: 10, height_px: 10, fx_px: 'a', fy_px: 1, cx_px: 5, cy_px: 5}\n")
+    bad = _write(
+        tmp_path,
+        "camera:\n  intrinsics: {width_px: 10, height_px: 10, fx_px: 'a', fy_px: 1, cx_px: 5, cy_px: 5}\n",
+    )
     assert main(["config", "check", str(bad)]) == 2
     err = capsys.readouterr().err
     assert "camera.intrinsics.fx_px" in err and "Traceback" not in err

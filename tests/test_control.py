@@ -67,7 +67,9 @@ def test_estimator_gates_outliers_then_resets_on_a_real_jump() -> None:
     assert not res.accepted
     est = f.estimate(1.0)
     assert est is not None and abs(est.position_ned_m[0]) < 0.05
-    resets = [f.update(1.0 + k / 30.0, np.array([3.0, 0.0, -0.28]), np.eye(3) * 1e-4, 0.0) for k in range(1, 6)]
+    resets = [
+        f.update(1.0 + k / 30.0, np.array([3.0, 0.0, -0.28]), np.eye(3) * 1e-4, 0.0) for k in range(1, 6)
+    ]
     assert any(r.reset for r in resets)
     est = f.estimate(1.2)
     assert est is not None and abs(est.position_ned_m[0] - 3.0) < 0.05

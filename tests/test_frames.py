@@ -4,7 +4,14 @@ import math
 
 import numpy as np
 
-from lander.frames import Attitude, CameraMount, point_frd_to_ned_offset, rot_from_quaternion, rot_from_rpy, rpy_from_rot
+from lander.frames import (
+    Attitude,
+    CameraMount,
+    point_frd_to_ned_offset,
+    rot_from_quaternion,
+    rot_from_rpy,
+    rpy_from_rot,
+)
 
 
 def test_default_mount_looks_down_with_image_top_forward() -> None:
@@ -35,5 +42,10 @@ def test_euler_and_quaternion_agree() -> None:
     cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
     cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
     cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    q = (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
+    q = (
+        cr * cp * cy + sr * sp * sy,
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+    )
     assert np.allclose(rot_from_quaternion(*q), rot)

@@ -23,7 +23,9 @@ def perception() -> Perception:
 
 @pytest.fixture(scope="module")
 def scenes(perception: Perception):  # type: ignore[no-untyped-def]
-    return make_scenes(MISSION, perception, [0.5, 0.8, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0], 12, seed=3)
+    return make_scenes(
+        MISSION, perception, [0.5, 0.8, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0], 12, seed=3
+    )
 
 
 def test_pad_found_and_accurate_from_half_a_metre_to_eight(perception: Perception, scenes) -> None:  # type: ignore[no-untyped-def]
@@ -101,6 +103,7 @@ def test_flip_resolved_by_gravity(perception: Perception) -> None:
 def test_covariance_grows_with_range(perception: Perception) -> None:
     near = make_scenes(MISSION, perception, [1.0], 5, seed=4)
     far = make_scenes(MISSION, perception, [6.0], 5, seed=4)
+
     def mean_std(scs) -> float:  # type: ignore[no-untyped-def]
         stds = []
         for s in scs:
@@ -108,6 +111,7 @@ def test_covariance_grows_with_range(perception: Perception) -> None:
             assert fix is not None
             stds.append(math.sqrt(np.trace(fix.covariance_ned_m2)))
         return float(np.mean(stds))
+
     assert mean_std(far) > 5 * mean_std(near)
 
 

@@ -64,7 +64,9 @@ def test_never_descends_without_a_fresh_detection() -> None:
 def test_lost_target_predicts_then_climbs_and_researches() -> None:
     base = load_mission(ROOT / "missions/thesis_moving_1mps.yaml")
     assert base.sim is not None
-    sim = base.sim.model_copy(update={"faults": SimFaultsConfig(camera_freeze_at_s=4.0, camera_freeze_for_s=3.0)})
+    sim = base.sim.model_copy(
+        update={"faults": SimFaultsConfig(camera_freeze_at_s=4.0, camera_freeze_for_s=3.0)}
+    )
     result = run_landing(base.model_copy(update={"sim": sim}), 0)
     pairs = _phases(result)
     assert (Phase.LOST, Phase.REACQUIRE) in pairs
@@ -78,7 +80,9 @@ def test_lost_target_predicts_then_climbs_and_researches() -> None:
 def test_retries_exhausted_aborts() -> None:
     base = load_mission(ROOT / "missions/thesis_moving_1mps.yaml")
     assert base.sim is not None
-    sim = base.sim.model_copy(update={"faults": SimFaultsConfig(camera_freeze_at_s=4.0, camera_freeze_for_s=60.0)})
+    sim = base.sim.model_copy(
+        update={"faults": SimFaultsConfig(camera_freeze_at_s=4.0, camera_freeze_for_s=60.0)}
+    )
     fsm = base.fsm.model_copy(update={"max_retries": 0})
     result = run_landing(base.model_copy(update={"sim": sim, "fsm": fsm}), 0)
     assert result.outcome == "aborted"
@@ -123,10 +127,20 @@ def test_pilot_takeover_stops_commanding_at_once() -> None:
 
 
 def test_cli_sim_json(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["sim", "--config", str(ROOT / "missions/thesis_stationary_9.yaml"), "--seeds", "2", "--json"]) == 0
+    assert (
+        main(["sim", "--config", str(ROOT / "missions/thesis_stationary_9.yaml"), "--seeds", "2", "--json"])
+        == 0
+    )
     out = json.loads(capsys.readouterr().out)
     assert [r["seed"] for r in out["runs"]] == [0, 1]
-    assert set(out["runs"][0]) == {"seed", "outcome", "time_to_land_s", "touchdown_error_m", "touchdown_rel_speed_mps", "retries"}
+    assert set(out["runs"][0]) == {
+        "seed",
+        "outcome",
+        "time_to_land_s",
+        "touchdown_error_m",
+        "touchdown_rel_speed_mps",
+        "retries",
+    }
     assert out["summary"]["runs"] == 2 and out["summary"]["landed"] == 2
     assert set(out["summary"]["time_to_land_s"]) == {"p50", "p95"}
 

@@ -58,8 +58,9 @@ def predicted_miss_m(error_m: Vec, relative_velocity_mps: Vec, height_m: float, 
     return float(math.hypot(miss[0], miss[1]))
 
 
-def relative_lead_m(vehicle_ned_m: Vec, vehicle_velocity_mps: Vec, pad_ned_m: Vec, pad_velocity_mps: Vec,
-                    lead_time_s: float) -> Vec:
+def relative_lead_m(
+    vehicle_ned_m: Vec, vehicle_velocity_mps: Vec, pad_ned_m: Vec, pad_velocity_mps: Vec, lead_time_s: float
+) -> Vec:
     """Pad minus vehicle, both predicted ``lead_time_s`` ahead at their current velocities."""
     return (pad_ned_m - vehicle_ned_m) + (pad_velocity_mps - vehicle_velocity_mps) * lead_time_s
 
@@ -96,7 +97,9 @@ class LandingController:
         z = clamp(v[2], -self.cfg.max_climb_speed_mps, self.cfg.max_descent_speed_mps)
         return (x, y, z)
 
-    def emit(self, target: tuple[float, float, float], dt_s: float, slew: bool = True) -> tuple[float, float, float]:
+    def emit(
+        self, target: tuple[float, float, float], dt_s: float, slew: bool = True
+    ) -> tuple[float, float, float]:
         out = self._slew(target, dt_s) if slew else self._saturate(target)
         self.last_mps = out
         return out
@@ -106,7 +109,9 @@ class LandingController:
         v = self.cfg.altitude_kp_per_s * altitude_error_m
         return clamp(v, -self.cfg.max_climb_speed_mps, self.cfg.max_descent_speed_mps)
 
-    def go_to(self, vehicle_ned_m: Vec, target_ned_m: Vec, max_speed_mps: float, dt_s: float) -> ControlOutput:
+    def go_to(
+        self, vehicle_ned_m: Vec, target_ned_m: Vec, max_speed_mps: float, dt_s: float
+    ) -> ControlOutput:
         """Fly to a point (takeoff, search waypoint, climbs) with a plain P law."""
         e = target_ned_m - vehicle_ned_m
         vx, vy, _ = limit_norm(
@@ -135,7 +140,9 @@ class LandingController:
         pad_velocity_mps = pad_velocity_mps * clamp(feedforward_weight, 0.0, 1.0)
         # Lead: compare where both will be one lead time ahead (the inner loop's lag), not where
         # the pad was seen; latency is already removed by the estimator.
-        e = relative_lead_m(vehicle_ned_m, vehicle_velocity_mps, pad_ned_m, pad_velocity_mps, self.cfg.lead_time_s)
+        e = relative_lead_m(
+            vehicle_ned_m, vehicle_velocity_mps, pad_ned_m, pad_velocity_mps, self.cfg.lead_time_s
+        )
         rel_v = pad_velocity_mps - vehicle_velocity_mps
         terms = self.pid.step((float(e[0]), float(e[1])), (float(rel_v[0]), float(rel_v[1])), dt_s)
         ff = (float(pad_velocity_mps[0]), float(pad_velocity_mps[1]))

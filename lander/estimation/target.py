@@ -94,8 +94,11 @@ class TargetFilter:
         f = np.eye(6)
         f[0:3, 3:6] = np.eye(3) * dt
         q = np.zeros((6, 6))
-        for axis, sigma in ((0, self._cfg.process_accel_std_mps2), (1, self._cfg.process_accel_std_mps2),
-                            (2, self._cfg.vertical_accel_std_mps2)):
+        for axis, sigma in (
+            (0, self._cfg.process_accel_std_mps2),
+            (1, self._cfg.process_accel_std_mps2),
+            (2, self._cfg.vertical_accel_std_mps2),
+        ):
             s2 = sigma * sigma
             q[axis, axis] = s2 * dt**3 / 3.0
             q[axis, axis + 3] = q[axis + 3, axis] = s2 * dt**2 / 2.0
@@ -148,7 +151,12 @@ class TargetFilter:
         return UpdateResult(True, False, d2)
 
     def _initialize(
-        self, time_s: float, z: Vec, r: NDArray[np.float64], yaw_ned_deg: float, reset: bool = False,
+        self,
+        time_s: float,
+        z: Vec,
+        r: NDArray[np.float64],
+        yaw_ned_deg: float,
+        reset: bool = False,
         d2: float = 0.0,
     ) -> UpdateResult:
         self.x = np.concatenate([z, np.zeros(3)])

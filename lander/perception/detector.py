@@ -57,7 +57,9 @@ def detector_parameters(cfg: PerceptionConfig) -> cv2.aruco.DetectorParameters:
 _PROFILE_SAMPLES = 13
 
 
-def refine_corners_by_edges(grey: NDArray[np.uint8], corners: NDArray[np.float64], bits: int) -> NDArray[np.float64]:
+def refine_corners_by_edges(
+    grey: NDArray[np.uint8], corners: NDArray[np.float64], bits: int
+) -> NDArray[np.float64]:
     """Sub-pixel corners from straight lines fitted to the four edges of the black square.
 
     Along each edge, intensity is sampled across it (within ±0.45 of a marker cell, so neither the
@@ -135,7 +137,7 @@ class MarkerDetector:
         self._detector = cv2.aruco.ArucoDetector(dictionary, detector_parameters(cfg))
 
     def detect(self, image: NDArray[np.uint8]) -> list[MarkerDetection]:
-        grey = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+        grey = image if image.ndim == 2 else np.asarray(cv2.cvtColor(image, cv2.COLOR_BGR2GRAY), np.uint8)
         corners, idx, _ = self._detector.detectMarkers(grey)
         if idx is None:
             return []

@@ -32,7 +32,9 @@ class Perception:
         self.detector = MarkerDetector(self.layout, mission.perception)
         self.pose = PadPoseEstimator(self.layout, mission.camera.intrinsics, self.mount, mission.perception)
 
-    def process(self, image: NDArray[np.uint8], capture_time_s: float, attitude: Attitude | None) -> FrameResult:
+    def process(
+        self, image: NDArray[np.uint8], capture_time_s: float, attitude: Attitude | None
+    ) -> FrameResult:
         markers = self.detector.detect(image)
         return self.from_markers(markers, capture_time_s, attitude)
 
@@ -59,7 +61,9 @@ class TrackingPerception:
         self._margin_px = margin_px
         self._roi: tuple[int, int, int, int] | None = None
 
-    def process(self, image: NDArray[np.uint8], capture_time_s: float, attitude: Attitude | None) -> FrameResult:
+    def process(
+        self, image: NDArray[np.uint8], capture_time_s: float, attitude: Attitude | None
+    ) -> FrameResult:
         markers: list[MarkerDetection] = []
         if self._roi is not None:
             x0, y0, x1, y1 = self._roi
@@ -71,7 +75,9 @@ class TrackingPerception:
         self._roi = self._roi_of(markers, image.shape[1], image.shape[0])
         return self.perception.from_markers(markers, capture_time_s, attitude)
 
-    def _roi_of(self, markers: list[MarkerDetection], width: int, height: int) -> tuple[int, int, int, int] | None:
+    def _roi_of(
+        self, markers: list[MarkerDetection], width: int, height: int
+    ) -> tuple[int, int, int, int] | None:
         if not markers:
             return None
         pts = np.vstack([m.corners_px for m in markers])

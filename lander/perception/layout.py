@@ -106,7 +106,12 @@ def render_pad(layout: PadLayout, px_per_m: float) -> PadImage:
         dst = (dst_h[:, :2] / dst_h[:, 2:]).astype(np.float32)
         warp = cv2.getPerspectiveTransform(src, dst)
         placed = cv2.warpPerspective(
-            tile, warp, (width, height), flags=cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT, borderValue=255
+            tile,
+            warp,
+            (width, height),
+            flags=cv2.INTER_NEAREST,
+            borderMode=cv2.BORDER_CONSTANT,
+            borderValue=255,
         )
         np.minimum(canvas, placed, out=canvas)
     return pad_img
@@ -159,7 +164,6 @@ def write_printable(layout: PadLayout, out: Path, dpi: float) -> PadImage:
     pad_img = render_pad(layout, dpi / 0.0254)
     suffix = out.suffix.lower()
     if suffix == ".pdf":
-        x_min, x_max, y_min, y_max = layout.extent_m()
         h, w = pad_img.image.shape
         out.write_bytes(_pdf_of(pad_img.image, w / pad_img.px_per_m, h / pad_img.px_per_m))
     elif suffix == ".png":

@@ -75,7 +75,11 @@ class PadPoseEstimator:
         self._mount = mount
         self._cfg = cfg
         self.camera_matrix = np.array(
-            [[intrinsics.fx_px, 0.0, intrinsics.cx_px], [0.0, intrinsics.fy_px, intrinsics.cy_px], [0.0, 0.0, 1.0]]
+            [
+                [intrinsics.fx_px, 0.0, intrinsics.cx_px],
+                [0.0, intrinsics.fy_px, intrinsics.cy_px],
+                [0.0, 0.0, 1.0],
+            ]
         )
         self.distortion = np.asarray(intrinsics.distortion, np.float64).reshape(-1, 1)
         if self.distortion.size == 0:
@@ -102,8 +106,15 @@ class PadPoseEstimator:
         rot_ned_cam = None
         if attitude is not None:
             rot_ned_cam = attitude.rot_ned_frd() @ self._mount.rot_frd_cam
-        rvec, tvec = self._choose(obj, img, list(rvecs), list(tvecs), rot_ned_cam)
-        rvec, tvec = cv2.solvePnPRefineLM(obj, img, self.camera_matrix, self.distortion, rvec, tvec)
+        rvec, tvec = self._choose(
+            obj,
+            img,
+            [np.asarray(r, np.float64) for r in rvecs],
+            [np.asarray(t, np.float64) for t in tvecs],
+            rot_ned_cam,
+        )
+        refined = cv2.solvePnPRefineLM(obj, img, self.camera_matrix, self.distortion, rvec, tvec)
+        rvec, tvec = np.asarray(refined[0], np.float64), np.asarray(refined[1], np.float64)
         projected, jac = cv2.projectPoints(obj, rvec, tvec, self.camera_matrix, self.distortion)
         residual = projected.reshape(-1, 2) - img
         rms_px = float(math.sqrt(np.mean(np.sum(residual**2, axis=1))))
@@ -112,19 +123,17 @@ class PadPoseEstimator:
         position_cam = tvec.reshape(3).astype(np.float64)
         if position_cam[2] <= 0.0:
             return Rejection("pose behind the camera", rms_px)
-        rot_cam_pad, _ = cv2.Rodrigues(rvec)
+        rot_cam_pad = np.asarray(cv2.Rodrigues(rvec)[0], np.float64)
         if rot_cam_pad[:, 2] @ position_cam >= 0.0:
             # The pad's face must look back at the camera.
             return Rejection("pad facing away from the camera", rms_px)
 
-        cov_cam = self._covariance(jac[:, :6], rms_px, len(known))
+        cov_cam = self._covariance(np.asarray(jac[:, :6], np.float64), rms_px, len(known))
         position_frd = self._mount.point_cam_to_frd(position_cam)
         rot_frd_pad = self._mount.rot_frd_cam @ rot_cam_pad
         cov_frd = self._mount.rot_frd_cam @ cov_cam @ self._mount.rot_frd_cam.T
-        if attitude is not None:
-            rot_ned_frd = attitude.rot_ned_frd()
-        else:
-            rot_ned_frd = np.eye(3)  # no attitude known: assume level (reported as such)
+        # no attitude known: assume level
+        rot_ned_frd = attitude.rot_ned_frd() if attitude is not None else np.eye(3)
         offset_ned = rot_ned_frd @ position_frd
         cov_ned = rot_ned_frd @ cov_frd @ rot_ned_frd.T
         return PadFix(

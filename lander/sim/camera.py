@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from lander.config import IntrinsicsConfig
 from lander.frames import CameraMount
-from lander.perception.layout import PadLayout, PadImage, render_pad
+from lander.perception.layout import PadImage, PadLayout, render_pad
 
 Vec = NDArray[np.float64]
 Mat = NDArray[np.float64]
@@ -57,7 +57,11 @@ class PadRenderer:
         self.width = intrinsics.width_px
         self.height = intrinsics.height_px
         self.k = np.array(
-            [[intrinsics.fx_px, 0.0, intrinsics.cx_px], [0.0, intrinsics.fy_px, intrinsics.cy_px], [0.0, 0.0, 1.0]]
+            [
+                [intrinsics.fx_px, 0.0, intrinsics.cx_px],
+                [0.0, intrinsics.fy_px, intrinsics.cy_px],
+                [0.0, 0.0, 1.0],
+            ]
         )
         self.mount = mount
         rng = np.random.default_rng(seed)
@@ -66,7 +70,7 @@ class PadRenderer:
         self.textures = [base]
         while self.textures[-1].px_per_m > 100.0:
             t = self.textures[-1]
-            img = cv2.pyrDown(t.image)
+            img = np.asarray(cv2.pyrDown(t.image), np.uint8)
             # pyrDown keeps the parent's even pixels (child j is parent 2j): same origin, half scale.
             self.textures.append(PadImage(img, t.px_per_m / 2.0, t.x_min_m, t.y_max_m))
         self.ground = self._ground_texture(rng) if ground_texture else None
@@ -99,7 +103,7 @@ class PadRenderer:
         base = cv2.resize(coarse, (n, n), interpolation=cv2.INTER_CUBIC)
         fine = rng.normal(0.0, 18.0, (n, n)).astype(np.float32)
         ground = np.clip(0.7 * base + fine + 30.0, 0, 255).astype(np.uint8)
-        return cv2.GaussianBlur(ground, (3, 3), 0)
+        return np.asarray(cv2.GaussianBlur(ground, (3, 3), 0), np.uint8)
 
     def camera_pose(self, uav_position_ned_m: Vec, rot_ned_frd: Mat) -> CameraPose:
         position = uav_position_ned_m + rot_ned_frd @ np.asarray(self.mount.position_frd_m)
@@ -149,7 +153,9 @@ class PadRenderer:
         low = cv2.warpPerspective(
             self.ground, warp, size, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=120
         )
-        return cv2.resize(low, (self.width, self.height), interpolation=cv2.INTER_LINEAR)
+        return np.asarray(
+            cv2.resize(low, (self.width, self.height), interpolation=cv2.INTER_LINEAR), np.uint8
+        )
 
     def _render_roof(
         self,

@@ -21,7 +21,10 @@ def _one(args: tuple[MissionConfig, int]) -> RunResult:
 
 
 def run_seeds(
-    mission: MissionConfig, seeds: list[int], jobs: int = 1, progress: Callable[[int, int], None] | None = None
+    mission: MissionConfig,
+    seeds: list[int],
+    jobs: int = 1,
+    progress: Callable[[int, int], None] | None = None,
 ) -> list[RunResult]:
     results: list[RunResult] = []
     if jobs <= 1:

@@ -16,8 +16,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lander.config import MissionConfig, SimConfig
-from lander.fsm import TERMINAL, Phase, Transition
 from lander.frames import Attitude
+from lander.fsm import TERMINAL, Phase, Transition
 from lander.perception.frame import FrameResult, Perception, TrackingPerception
 from lander.pipeline import LandingPipeline, TickInputs, TickOutput
 from lander.sim.camera import PadRenderer
@@ -63,7 +63,9 @@ class RunResult:
             "outcome": self.outcome,
             "time_to_land_s": self.time_to_land_s,
             "touchdown_error_m": self.touchdown_error_m,
-            "touchdown_rel_speed_mps": list(self.touchdown_rel_speed_mps) if self.touchdown_rel_speed_mps else None,
+            "touchdown_rel_speed_mps": list(self.touchdown_rel_speed_mps)
+            if self.touchdown_rel_speed_mps
+            else None,
             "retries": self.retries,
         }
 
@@ -162,7 +164,9 @@ class World:
     def telemetry(self, dt_since_last_s: float) -> Telemetry:
         t = self.sim.telemetry
         q = self.quad.state
-        self.drift = self.drift + t.drift_mps * math.sqrt(max(dt_since_last_s, 0.0)) * self.rng.standard_normal(3)
+        self.drift = self.drift + t.drift_mps * math.sqrt(
+            max(dt_since_last_s, 0.0)
+        ) * self.rng.standard_normal(3)
         self.drift[2] *= 0.5
         pos = q.position_ned_m + self.drift + t.position_noise_m * self.rng.standard_normal(3)
         vel = q.velocity_ned_mps + t.velocity_noise_mps * self.rng.standard_normal(3)
@@ -190,14 +194,19 @@ class World:
             rv = np.array([*self.robot.velocity_ne_mps(), 0.0]) - q.velocity_ned_mps
             rv_cam = cam.rot_ned_cam.T @ rv
             f = float(self.renderer.k[0, 0])
-            blur = (f * rv_cam[0] / depth * self.sim.camera.exposure_s, f * rv_cam[1] / depth * self.sim.camera.exposure_s)
+            blur = (
+                f * rv_cam[0] / depth * self.sim.camera.exposure_s,
+                f * rv_cam[1] / depth * self.sim.camera.exposure_s,
+            )
         return self.renderer.render(q.position_ned_m, rot, pad, self.robot.heading_rad, self.rng, blur)
 
 
 TickHook = Callable[[TickInputs, TickOutput, World], None]
 
 
-def run_landing(mission: MissionConfig, seed: int | None = None, on_tick: TickHook | None = None) -> RunResult:
+def run_landing(
+    mission: MissionConfig, seed: int | None = None, on_tick: TickHook | None = None
+) -> RunResult:
     """Fly one landing in lockstep and judge it.  Deterministic for a given mission and seed."""
     if mission.sim is None:
         raise ValueError("the mission has no `sim:` section")

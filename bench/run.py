@@ -1,0 +1,79 @@
+"""`make bench`: ratios measured side by side in one run (this machine is noisy: read ratios, not times)."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import cv2
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from lander.config import IntrinsicsConfig, MissionConfig, load_mission  # noqa: E402
+from lander.perception.frame import Perception  # noqa: E402
+from lander.sim.lockstep import run_landing  # noqa: E402
+from tests.perception_scenes import make_scenes  # noqa: E402
+
+
+def _best_of(fn, repeats: int = 5) -> float:  # type: ignore[no-untyped-def]
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def bench_pose_overhead() -> None:
+    for w, h, f in ((848, 480, 615.0), (1280, 720, 928.0)):
+        intr = IntrinsicsConfig(width_px=w, height_px=h, fx_px=f, fy_px=f, cx_px=w / 2, cy_px=h / 2)
+        mission = MissionConfig().model_copy(
+            update={"camera": MissionConfig().camera.model_copy(update={"intrinsics": intr})}
+        )
+        perception = Perception(mission)
+        scenes = make_scenes(mission, perception, [1.0, 2.0, 4.0, 6.0], 10, seed=5)
+        raw = perception.detector._detector  # the bare cv2.aruco.ArucoDetector
+
+        def detect_only() -> None:
+            for s in scenes:
+                raw.detectMarkers(s.image)
+
+        def full() -> None:
+            for s in scenes:
+                perception.process(s.image, 0.0, s.attitude)
+
+        def detect_refined() -> None:
+            for s in scenes:
+                perception.detector.detect(s.image)
+
+        t_raw = _best_of(detect_only)
+        t_refined = _best_of(detect_refined)
+        t_full = _best_of(full)
+        print(
+            f"{w}x{h}: pad pose per frame / raw detectMarkers {t_full / t_raw:.3f}; "
+            f"of which edge-fit corner refinement {t_refined / t_raw:.3f}, "
+            f"PnP + flip + covariance alone {t_full / t_refined:.3f} of refined detection"
+        )
+
+
+def bench_sim_speed() -> None:
+    mission = load_mission(Path(__file__).resolve().parents[1] / "missions/thesis_moving_1mps.yaml")
+    sims, walls = 0.0, 0.0
+    for seed in range(3):
+        t0 = time.perf_counter()
+        r = run_landing(mission, seed)
+        walls += time.perf_counter() - t0
+        sims += r.sim_time_s
+    print(f"lockstep simulator, full landing at 848x480 30 fps, one core: {sims / walls:.1f}x real time")
+
+
+def main() -> int:
+    cv2.setNumThreads(1)
+    bench_pose_overhead()
+    bench_sim_speed()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
