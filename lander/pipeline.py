@@ -125,7 +125,6 @@ class LandingPipeline:
         update = self._ingest(inputs.frame)
         est = self.filter.estimate(t)
         height = err_h = miss = None
-        gate = None
         obs = None
         transition = None
         if pos_ok:
@@ -134,13 +133,10 @@ class LandingPipeline:
             if transition is not None:
                 self._enter(transition, pos)
         elif tel.flight_mode is not FlightMode.OFFBOARD and self.seen_offboard and self.fsm.phase in AIRBORNE:
-            obs = None  # even without a position, a takeover still releases control
+            # even without a position, a takeover still releases control
             self.fsm.phase = Phase.RELEASED
 
         setpoint, command, control = self._act(t, dt, tel, pos, vel, est, pos_ok, height, err_h)
-        if control is not None:
-            gate = control.gate
-        del gate
         record = TickRecord(t, self.fsm.phase, obs, est, update, control, height, err_h, miss)
         return TickOutput(t, setpoint, command, self.fsm.phase, transition, record)
 
