@@ -10,7 +10,7 @@ Fitting a line to each edge's half-contrast crossings and intersecting them is u
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -29,15 +29,16 @@ _REFINEMENT = {
 
 @dataclass(frozen=True, slots=True)
 class MarkerDetection:
-    """One decoded pad marker: its id and its four corners in pixels (ArUco order)."""
+    """One decoded pad marker: its id, its four corners in pixels (ArUco order) and its mean side."""
 
     id: int
     corners_px: NDArray[np.float64]  # 4×2
+    side_px: float = field(init=False)
 
-    @property
-    def side_px(self) -> float:
+    def __post_init__(self) -> None:
         c = self.corners_px
-        return float(np.mean(np.linalg.norm(c - np.roll(c, -1, axis=0), axis=1)))
+        d = c[[1, 2, 3, 0]] - c
+        object.__setattr__(self, "side_px", float(np.mean(np.sqrt(np.sum(d * d, axis=1)))))
 
 
 def detector_parameters(cfg: PerceptionConfig) -> cv2.aruco.DetectorParameters:
@@ -55,75 +56,95 @@ def detector_parameters(cfg: PerceptionConfig) -> cv2.aruco.DetectorParameters:
 
 
 _PROFILE_SAMPLES = 13
+_SAMPLES_PER_EDGE = 16
+_NEXT = [1, 2, 3, 0]
+_PREV = [3, 0, 1, 2]
 
 
 def refine_corners_by_edges(
     grey: NDArray[np.uint8], corners: NDArray[np.float64], bits: int
 ) -> NDArray[np.float64]:
-    """Sub-pixel corners from straight lines fitted to the four edges of the black square.
+    """Sub-pixel corners from straight lines fitted to the four edges of each black square.
 
-    Along each edge, intensity is sampled across it (within ±0.45 of a marker cell, so neither the
-    inner bits nor the neighbouring paper are reached); the half-contrast crossing of each profile
-    is an edge point; a least-squares line through those points per edge, intersected with its
-    neighbour, gives the corner.  Falls back to the input where an edge lacks contrast.
+    ``corners`` is N×4×2 (N markers, or one 4×2 marker).  Along each edge, intensity is sampled
+    across it (within ±0.45 of a marker cell, so neither the inner bits nor the neighbouring paper
+    are reached); the half-contrast crossing of each profile is an edge point; a least-squares line
+    through those points per edge, intersected with its neighbour, gives the corner.  A marker keeps
+    its input corners where an edge lacks contrast or the fit wanders.  All markers go through one
+    ``remap`` and array arithmetic only: the per-marker Python loop cost more than detection.
     """
-    c = corners
-    centre = c.mean(axis=0)
+    single = corners.ndim == 2
+    c = corners.reshape(-1, 4, 2)
+    n_markers = c.shape[0]
     a = c
-    b = np.roll(c, -1, axis=0)
-    d = b - a
-    length = np.linalg.norm(d, axis=1)
-    if np.any(length < 4.0):
-        return c
-    t = d / length[:, None]
-    n = np.stack([t[:, 1], -t[:, 0]], axis=1)
-    mid_edge = (a + b) / 2.0
-    flip = np.sum(n * (mid_edge - centre), axis=1) < 0.0
-    n[flip] *= -1.0  # outward normals
-    cell = float(length.mean()) / (bits + 2)
-    reach = float(np.clip(0.45 * cell, 0.6, 3.0))
-    m = int(np.clip(length.mean() / 1.5, 4, 24))
-    s = np.linspace(0.12, 0.88, m)
-    base = a[:, None, :] + s[None, :, None] * d[:, None, :]  # 4×m×2
-    offs = np.linspace(-reach, reach, _PROFILE_SAMPLES)
-    pts = base[:, :, None, :] + offs[None, None, :, None] * n[:, None, None, :]  # 4×m×k×2
+    d = c[:, _NEXT] - a  # N×4×2 edge vectors
+    length = np.sqrt(np.sum(d * d, axis=2))  # N×4
+    usable = np.all(length >= 4.0, axis=1)
+    t = d / np.maximum(length, 1e-9)[..., None]
+    normal = np.stack([t[..., 1], -t[..., 0]], axis=2)
+    centre = c.mean(axis=1, keepdims=True)
+    mid_edge = a + d / 2.0
+    outward = np.sign(np.sum(normal * (mid_edge - centre), axis=2, keepdims=True))
+    normal = normal * np.where(outward == 0.0, 1.0, outward)
+    cell = length.mean(axis=1) / (bits + 2)  # N
+    reach = np.clip(0.45 * cell, 0.6, 3.0)
+    s = np.linspace(0.12, 0.88, _SAMPLES_PER_EDGE)
+    base = a[:, :, None, :] + s[None, None, :, None] * d[:, :, None, :]  # N×4×m×2
+    unit = np.linspace(-1.0, 1.0, _PROFILE_SAMPLES)
+    offs = reach[:, None] * unit[None, :]  # N×k
+    pts = base[:, :, :, None, :] + offs[:, None, None, :, None] * normal[:, :, None, None, :]
     flat = pts.reshape(-1, _PROFILE_SAMPLES, 2).astype(np.float32)
-    prof = cv2.remap(grey, flat[..., 0], flat[..., 1], cv2.INTER_LINEAR).astype(np.float64)
+    prof = np.asarray(cv2.remap(grey, flat[..., 0], flat[..., 1], cv2.INTER_LINEAR), np.float64)
     inner = prof[:, :2].mean(axis=1)
     outer = prof[:, -2:].mean(axis=1)
-    contrast = outer - inner
     half = (inner + outer) / 2.0
     above = prof >= half[:, None]
-    # first crossing from dark to light
-    k = np.argmax(above[:, 1:] & ~above[:, :-1], axis=1)
+    rising = above[:, 1:] & ~above[:, :-1]
+    k = np.argmax(rising, axis=1)  # first crossing from dark to light
     rows = np.arange(prof.shape[0])
     p0, p1 = prof[rows, k], prof[rows, k + 1]
     frac = np.where(p1 > p0, (half - p0) / np.maximum(p1 - p0, 1e-9), 0.5)
-    off = offs[k] + frac * (offs[1] - offs[0])
-    valid = (contrast > 20.0) & (above[rows, k + 1]) & (~above[rows, k])
-    edge_pts = base.reshape(-1, 2) + off[:, None] * np.repeat(n, m, axis=0)
-    lines = []
-    for e in range(4):
-        sel = valid[e * m : (e + 1) * m]
-        if sel.sum() < 3:
-            return c
-        p = edge_pts[e * m : (e + 1) * m][sel]
-        mu = p.mean(axis=0)
-        _, _, vt = np.linalg.svd(p - mu, full_matrices=False)
-        direction = vt[0]
-        lines.append((mu, direction))
-    out = np.empty_like(c)
-    for i in range(4):
-        (p1_, d1), (p2_, d2) = lines[i - 1], lines[i]
-        mat = np.array([[d1[0], -d2[0]], [d1[1], -d2[1]]])
-        det = np.linalg.det(mat)
-        if abs(det) < 1e-6:
-            return c
-        s1, _ = np.linalg.solve(mat, p2_ - p1_)
-        out[i] = p1_ + s1 * d1
-    if np.max(np.linalg.norm(out - c, axis=1)) > max(2.0, 0.5 * cell):
-        return c  # the fit wandered off: keep the detector's corners
-    return out
+    step = np.repeat(offs[:, 1] - offs[:, 0], 4 * _SAMPLES_PER_EDGE)
+    start = np.repeat(offs[:, 0], 4 * _SAMPLES_PER_EDGE)
+    off = start + (k + frac) * step
+    valid = ((outer - inner) > 20.0) & rising[rows, k]
+    normals = np.repeat(normal.reshape(-1, 2), _SAMPLES_PER_EDGE, axis=0)
+    edge_pts = base.reshape(-1, 2) + off[:, None] * normals
+
+    # Weighted line fit per edge (total least squares from the 2×2 scatter matrix).
+    shape = (n_markers, 4, _SAMPLES_PER_EDGE)
+    w = valid.reshape(shape).astype(np.float64)
+    count = w.sum(axis=2)  # N×4
+    px = edge_pts[:, 0].reshape(shape)
+    py = edge_pts[:, 1].reshape(shape)
+    safe = np.maximum(count, 1.0)
+    mx = (w * px).sum(axis=2) / safe
+    my = (w * py).sum(axis=2) / safe
+    dx, dy = px - mx[..., None], py - my[..., None]
+    sxx = (w * dx * dx).sum(axis=2)
+    syy = (w * dy * dy).sum(axis=2)
+    sxy = (w * dx * dy).sum(axis=2)
+    angle = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)  # direction of largest spread
+    ux, uy = np.cos(angle), np.sin(angle)
+
+    # Corner i is where edge i-1 (ending at it) meets edge i (starting at it).
+    ax, ay, bx, by = mx[:, _PREV], my[:, _PREV], mx, my
+    aux, auy, bux, buy = ux[:, _PREV], uy[:, _PREV], ux, uy
+    det = aux * (-buy) + bux * auy
+    ok_det = np.abs(det) > 1e-6
+    det = np.where(ok_det, det, 1.0)
+    rx, ry = bx - ax, by - ay
+    s1 = (rx * (-buy) + bux * ry) / det
+    out = np.stack([ax + s1 * aux, ay + s1 * auy], axis=2)
+    moved = np.sqrt(np.sum((out - c) ** 2, axis=2)).max(axis=1)
+    good = (
+        usable
+        & np.all(count >= 3, axis=1)
+        & np.all(ok_det, axis=1)
+        & (moved <= np.maximum(2.0, 0.5 * cell))  # else the fit wandered off
+    )
+    result = np.where(good[:, None, None], out, c)
+    return result[0] if single else result
 
 
 class MarkerDetector:
@@ -139,14 +160,14 @@ class MarkerDetector:
     def detect(self, image: NDArray[np.uint8]) -> list[MarkerDetection]:
         grey = image if image.ndim == 2 else np.asarray(cv2.cvtColor(image, cv2.COLOR_BGR2GRAY), np.uint8)
         corners, idx, _ = self._detector.detectMarkers(grey)
-        if idx is None:
+        if idx is None or len(idx) == 0:
             return []
         found: dict[int, MarkerDetection] = {}
-        for c, i in zip(corners, idx.ravel(), strict=True):
+        stacked = np.asarray(corners, np.float64).reshape(-1, 4, 2)
+        if self._edge_fit:
+            stacked = refine_corners_by_edges(grey, stacked, self._bits)
+        for pts, i in zip(stacked, idx.ravel(), strict=True):
             marker_id = int(self._ids[int(i)])
-            pts = c.reshape(4, 2).astype(np.float64)
-            if self._edge_fit:
-                pts = refine_corners_by_edges(grey, pts, self._bits)
             det = MarkerDetection(marker_id, pts)
             # The same id twice means a reflection or a second pad: keep the larger one.
             if marker_id not in found or det.side_px > found[marker_id].side_px:

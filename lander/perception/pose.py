@@ -32,6 +32,9 @@ from lander.perception.layout import PadLayout
 
 Vec = NDArray[np.float64]
 
+# One or two LM steps after IPPE reach the accuracy of eight (measured on the test scenes).
+_LM_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 2, 1e-10)
+
 
 @dataclass(frozen=True, slots=True)
 class PadFix:
@@ -98,7 +101,7 @@ class PadPoseEstimator:
             known = big
         obj = np.vstack([self._layout.corners_pad_m[m.id] for m in known])
         img = np.vstack([m.corners_px for m in known])
-        ok, rvecs, tvecs, _ = cv2.solvePnPGeneric(
+        ok, rvecs, tvecs, errors = cv2.solvePnPGeneric(
             obj, img, self.camera_matrix, self.distortion, flags=cv2.SOLVEPNP_IPPE
         )
         if not ok or not rvecs:
@@ -107,13 +110,15 @@ class PadPoseEstimator:
         if attitude is not None:
             rot_ned_cam = attitude.rot_ned_frd() @ self._mount.rot_frd_cam
         rvec, tvec = self._choose(
-            obj,
-            img,
             [np.asarray(r, np.float64) for r in rvecs],
             [np.asarray(t, np.float64) for t in tvecs],
+            [float(e) for e in np.asarray(errors).ravel()],
             rot_ned_cam,
         )
-        refined = cv2.solvePnPRefineLM(obj, img, self.camera_matrix, self.distortion, rvec, tvec)
+        # IPPE fits an algebraic homography; a few LM steps minimise the true reprojection error.
+        refined = cv2.solvePnPRefineLM(
+            obj, img, self.camera_matrix, self.distortion, rvec.copy(), tvec.copy(), _LM_CRITERIA
+        )
         rvec, tvec = np.asarray(refined[0], np.float64), np.asarray(refined[1], np.float64)
         projected, jac = cv2.projectPoints(obj, rvec, tvec, self.camera_matrix, self.distortion)
         residual = projected.reshape(-1, 2) - img
@@ -155,22 +160,17 @@ class PadPoseEstimator:
 
     def _choose(
         self,
-        obj: Vec,
-        img: Vec,
         rvecs: list[Vec],
         tvecs: list[Vec],
+        errors_px: list[float],
         rot_ned_cam: NDArray[np.float64] | None,
     ) -> tuple[Vec, Vec]:
         """Resolve the planar flip: among candidates that fit, the one whose face points up."""
-        errors = []
-        for rvec, tvec in zip(rvecs, tvecs, strict=True):
-            proj, _ = cv2.projectPoints(obj, rvec, tvec, self.camera_matrix, self.distortion)
-            errors.append(float(np.sqrt(np.mean(np.sum((proj.reshape(-1, 2) - img) ** 2, axis=1)))))
-        best = min(errors)
+        best = min(errors_px)
         limit = max(best * self._cfg.max_flip_error_ratio, best + self._cfg.pixel_noise_floor_px)
-        candidates = [i for i, e in enumerate(errors) if e <= limit]
+        candidates = [i for i, e in enumerate(errors_px) if e <= limit]
         if rot_ned_cam is None or len(candidates) == 1:
-            i = min(candidates, key=lambda k: errors[k])
+            i = min(candidates, key=lambda k: errors_px[k])
         else:
             up_cam = rot_ned_cam.T @ np.array([0.0, 0.0, -1.0])
 
