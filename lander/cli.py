@@ -1,4 +1,4 @@
-"""The `lander` command line: config check/schema, pad, detect, sim."""
+"""The `lander` command line: config check/schema, pad, detect, sim, fly, sim-vehicle."""
 
 from __future__ import annotations
 
@@ -141,6 +141,82 @@ def cmd_sim(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_fly(args: argparse.Namespace) -> int:
+    import asyncio
+    from datetime import UTC, datetime
+
+    from lander.app import Flight
+    from lander.logs import configure_logging
+
+    mission = _load(args.config)
+    configure_logging(json_lines=True if args.json_logs else None)
+    record_path: str | None = None
+    recorder = None
+    if not args.no_record and (args.record or mission.recording.enabled):
+        from lander.record.mcap_recorder import McapRecorder, RecorderError
+
+        if args.record:
+            record_path = args.record
+        else:
+            stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
+            record_path = str(Path(mission.recording.directory) / f"{stamp}-{mission.name}.mcap")
+        try:
+            recorder = McapRecorder.open(record_path, mission, source_file=args.config)
+        except RecorderError as exc:
+            _err(str(exc))
+            return EXIT_BAD_INPUT
+
+    async def run() -> int:
+        flight = Flight(mission, recorder=recorder, record_path=record_path)
+        if recorder is not None:
+            recorder.start()
+        try:
+            summary = await flight.run()
+        finally:
+            if recorder is not None:
+                await recorder.close()
+        if recorder is not None:
+            summary.record_path = record_path
+            summary.message = summary.message or ""
+            for line in recorder.report_lines():
+                print(line, file=sys.stderr)
+        if args.json:
+            print(json.dumps(summary.as_json()))
+        else:
+            for line in summary.lines():
+                print(line)
+        return summary.exit_code
+
+    return asyncio.run(run())
+
+
+def cmd_sim_vehicle(args: argparse.Namespace) -> int:
+    import asyncio
+    import signal
+
+    from lander.logs import configure_logging
+    from lander.sim.mavlink_vehicle import serve_standalone
+
+    mission = _load(args.config)
+    if mission.sim is None:
+        _err(f"{args.config} has no `sim:` section: there is no vehicle to simulate")
+        return EXIT_BAD_INPUT
+    if args.port is not None:
+        autopilot = mission.sim.autopilot.model_copy(update={"api_port": args.port})
+        mission = mission.model_copy(update={"sim": mission.sim.model_copy(update={"autopilot": autopilot})})
+    configure_logging()
+
+    async def run() -> int:
+        stop = asyncio.Event()
+        loop = asyncio.get_running_loop()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.add_signal_handler(sig, stop.set)
+        await serve_standalone(mission, stop)
+        return 0
+
+    return asyncio.run(run())
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="lander", description="Vision-based landing on a moving ground robot."
@@ -171,6 +247,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=int, default=1, help="parallel processes")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_sim)
+
+    p = sub.add_parser("fly", help="fly the mission (the built-in fake vehicle when it has a `sim:` section)")
+    p.add_argument("--config", required=True)
+    p.add_argument("--record", help="record to this MCAP file (default: runs/<UTC time>-<mission>.mcap)")
+    p.add_argument("--no-record", action="store_true", help="record nothing")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.add_argument("--json-logs", action="store_true", help="log JSON lines even on a terminal")
+    p.set_defaults(func=cmd_fly)
+
+    p = sub.add_parser(
+        "sim-vehicle", help="run the fake PX4 alone, for any MAVLink client (udpin://0.0.0.0:14540)"
+    )
+    p.add_argument("--config", required=True)
+    p.add_argument("--port", type=int, help="API port to send to (default sim.autopilot.api_port, 14540)")
+    p.set_defaults(func=cmd_sim_vehicle)
     return parser
 
 

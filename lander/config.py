@@ -190,6 +190,10 @@ class PerceptionConfig(_Model):
     adaptive_window_px: Annotated[int, Field(ge=3, le=99)] = 15
     min_marker_perimeter_rate: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.02
     corner_refinement: Literal["none", "subpix", "contour", "edges"] = "edges"
+    polygon_approx_rate: Annotated[float, Field(gt=0.0, le=0.2)] = Field(
+        0.05,
+        description="contour-to-quad tolerance (OpenCV default 0.03 lost blurred 17-20 px markers at 6-8 m)",
+    )
     max_reprojection_error_px: PositiveFloat = 2.5
     min_pose_marker_px: NonNegFloat = Field(
         13.0, description="markers smaller than this join the PnP only alone"
@@ -362,6 +366,29 @@ class SimFaultsConfig(_Model):
     camera_freeze_at_s: NonNegFloat | None = None
     camera_freeze_for_s: NonNegFloat = 0.0
     battery_drain_per_s: Annotated[float, Field(ge=0.0, le=1.0)] = 0.0005
+    pilot_takeover_at_s: NonNegFloat | None = Field(
+        None, description="fake autopilot: a pilot switches to position mode at this sim time"
+    )
+    link_drop_at_s: NonNegFloat | None = Field(None, description="fake autopilot: MAVLink goes silent here")
+    link_drop_for_s: NonNegFloat = 0.0
+
+
+class SimAutopilotConfig(_Model):
+    """The built-in fake autopilot's PX4-like behaviour (its parameters carry PX4's defaults)."""
+
+    estimator_ready_after_s: NonNegFloat = Field(3.0, description="arming is refused until then")
+    takeoff_altitude_m: PositiveFloat = Field(2.5, description="PX4 MIS_TAKEOFF_ALT")
+    takeoff_speed_mps: PositiveFloat = Field(1.5, description="PX4 MPC_TKO_SPEED")
+    land_speed_mps: PositiveFloat = Field(0.7, description="PX4 MPC_LAND_SPEED")
+    offboard_loss_timeout_s: PositiveFloat = Field(0.5, description="no setpoint this long: leave offboard")
+    failsafe_hold_s: NonNegFloat = Field(3.0, description="after offboard loss: hold this long, then land")
+    disarm_after_land_s: NonNegFloat = Field(2.0, description="PX4 COM_DISARM_LAND")
+    hold_kp_per_s: PositiveFloat = 1.0
+    max_speed_mps: PositiveFloat = Field(12.0, description="PX4 MPC_XY_VEL_MAX")
+    api_port: Annotated[int, Field(ge=1, le=65535)] = Field(
+        14540, description="`lander sim-vehicle` sends to 127.0.0.1 on this port, like PX4 SITL's API link"
+    )
+    origin_lat_lon_alt: Vec3 = Field((47.397742, 8.545594, 488.0), description="home, degrees and metres")
 
 
 class SimConfig(_Model):
@@ -374,6 +401,12 @@ class SimConfig(_Model):
     camera: SimCameraConfig = Field(default_factory=SimCameraConfig)
     telemetry: SimTelemetryConfig = Field(default_factory=SimTelemetryConfig)
     faults: SimFaultsConfig = Field(default_factory=SimFaultsConfig)
+    autopilot: SimAutopilotConfig = Field(default_factory=SimAutopilotConfig)
+    vehicle: Literal["internal", "external"] = Field(
+        "internal",
+        description="internal: `lander fly` starts the fake autopilot in-process; external: it flies "
+        "the autopilot at connection.url and only the robot and the camera are simulated",
+    )
     landed_radius_m: PositiveFloat = 0.20
     landed_max_horizontal_speed_mps: PositiveFloat = 0.5
     landed_max_vertical_speed_mps: PositiveFloat = 1.5
@@ -387,6 +420,16 @@ class ConnectionConfig(_Model):
     url: str = "udpin://0.0.0.0:14540"
     ready_timeout_s: PositiveFloat = 60.0
     setpoint_rate_hz: Annotated[float, Field(ge=20.0, le=200.0)] = 30.0
+    link_timeout_s: PositiveFloat = Field(1.5, description="no telemetry this long: the link is lost")
+    link_grace_s: NonNegFloat = Field(
+        5.0, description="after a link loss, wait this long for it to return (to command a land), then exit"
+    )
+    autopilot_takeoff_altitude_m: PositiveFloat = Field(
+        2.5, description="take off in the autopilot's own takeoff mode to this height, then offboard"
+    )
+    telemetry_rate_hz: Annotated[float, Field(gt=0.0, le=200.0)] = Field(
+        50.0, description="requested rate of position and attitude (ArduPilot streams nothing unasked)"
+    )
 
     @field_validator("url")
     @classmethod

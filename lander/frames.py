@@ -73,6 +73,32 @@ def rot_from_quaternion(w: float, x: float, y: float, z: float) -> Mat:
     )
 
 
+def quaternion_from_rpy(
+    roll_rad: float, pitch_rad: float, yaw_rad: float
+) -> tuple[float, float, float, float]:
+    """Unit quaternion (w, x, y, z) of the ZYX Euler angles, as MAVLink's ATTITUDE_QUATERNION."""
+    cr, sr = math.cos(roll_rad / 2), math.sin(roll_rad / 2)
+    cp, sp = math.cos(pitch_rad / 2), math.sin(pitch_rad / 2)
+    cy, sy = math.cos(yaw_rad / 2), math.sin(yaw_rad / 2)
+    return (
+        cr * cp * cy + sr * sp * sy,
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+    )
+
+
+def ned_to_geodetic(
+    position_ned_m: tuple[float, float, float], origin_lat_lon_alt: tuple[float, float, float]
+) -> tuple[float, float, float]:
+    """Latitude and longitude (degrees) and altitude AMSL (m) of a local NED point (flat earth)."""
+    lat0, lon0, alt0 = origin_lat_lon_alt
+    earth_radius_m = 6_371_000.0
+    lat = lat0 + math.degrees(position_ned_m[0] / earth_radius_m)
+    lon = lon0 + math.degrees(position_ned_m[1] / (earth_radius_m * math.cos(math.radians(lat0))))
+    return lat, lon, alt0 - position_ned_m[2]
+
+
 def wrap_angle_rad(angle_rad: float) -> float:
     """Wrap to [-π, π)."""
     return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi

@@ -208,5 +208,16 @@ class StateMachine:
             return tr
         return None
 
+    def apply(self, event: Event, reason: str, time_s: float) -> Transition | None:
+        """Take one event straight through the table (for events found outside the guards)."""
+        target = TRANSITIONS.get((self.phase, event))
+        if target is None:
+            return None
+        tr = Transition(time_s, self.phase, target, event, reason)
+        self.phase = target
+        self.entered_s = time_s
+        self.history.append(tr)
+        return tr
+
     def time_in_phase_s(self, now_s: float) -> float:
         return now_s - self.entered_s

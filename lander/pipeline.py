@@ -25,7 +25,7 @@ from lander.control.landing import (
 from lander.control.pid import clamp
 from lander.estimation.target import PositionHistory, TargetEstimate, TargetFilter, UpdateResult
 from lander.frames import wrap_angle_rad
-from lander.fsm import AIRBORNE, Observations, Phase, StateMachine, Transition
+from lander.fsm import AIRBORNE, Event, Observations, Phase, StateMachine, Transition
 from lander.perception.frame import FrameResult
 from lander.telemetry import Command, FlightMode, LandedState, Setpoint, Telemetry
 
@@ -134,7 +134,9 @@ class LandingPipeline:
                 self._enter(transition, pos)
         elif tel.flight_mode is not FlightMode.OFFBOARD and self.seen_offboard and self.fsm.phase in AIRBORNE:
             # even without a position, a takeover still releases control
-            self.fsm.phase = Phase.RELEASED
+            transition = self.fsm.apply(
+                Event.PILOT_TAKEOVER, "flight mode left offboard (no position): the pilot has control", t
+            )
 
         setpoint, command, control = self._act(t, dt, tel, pos, vel, est, pos_ok, height, err_h)
         record = TickRecord(t, self.fsm.phase, obs, est, update, control, height, err_h, miss)

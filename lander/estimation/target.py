@@ -29,6 +29,7 @@ class TargetEstimate:
     velocity_std_mps: float
     age_s: float  # since the last accepted measurement's capture
     yaw_ned_deg: float | None
+    covariance: NDArray[np.float64] | None = None  # 6×6 over (position, velocity) NED
 
 
 @dataclass(frozen=True, slots=True)
@@ -194,4 +195,5 @@ class TargetFilter:
             velocity_std_mps=float(math.sqrt(max(p[3, 3] + p[4, 4], 0.0))),
             age_s=time_s - self.time_s,
             yaw_ned_deg=None if self._yaw_rad is None else math.degrees(self._yaw_rad),
+            covariance=p,
         )

@@ -47,6 +47,7 @@ def detector_parameters(cfg: PerceptionConfig) -> cv2.aruco.DetectorParameters:
     params.adaptiveThreshWinSizeMax = cfg.adaptive_window_px
     params.adaptiveThreshWinSizeStep = 10
     params.minMarkerPerimeterRate = cfg.min_marker_perimeter_rate
+    params.polygonalApproxAccuracyRate = cfg.polygon_approx_rate
     params.cornerRefinementMethod = _REFINEMENT[cfg.corner_refinement]
     params.cornerRefinementWinSize = 4
     params.relativeCornerRefinmentWinSize = 0.3

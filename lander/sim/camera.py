@@ -25,6 +25,7 @@ Mat = NDArray[np.float64]
 _GROUND_PX_PER_M = 20.0
 _GROUND_HALF_M = 40.0
 _GROUND_SCALE = 4  # ground rendered at 1/4 resolution
+_NOISE_SHIFT_ROWS = 48
 _NOISE_BANK = 8
 
 
@@ -77,7 +78,7 @@ class PadRenderer:
         self.noise: list[tuple[NDArray[np.uint8], NDArray[np.uint8]]] = []
         if noise_std > 0.0:
             for _ in range(_NOISE_BANK):
-                n = rng.normal(0.0, noise_std, (self.height, self.width))
+                n = rng.normal(0.0, noise_std, (self.height + _NOISE_SHIFT_ROWS, self.width))
                 self.noise.append((np.clip(n, 0, 255).astype(np.uint8), np.clip(-n, 0, 255).astype(np.uint8)))
 
     @staticmethod
@@ -128,9 +129,13 @@ class PadRenderer:
         frame = self._render_ground(cam)
         self._render_roof(frame, cam, pad_center_ned_m, pad_heading_rad, blur_px)
         if self.noise and rng is not None:
-            pos, neg = self.noise[int(rng.integers(len(self.noise)))]
-            cv2.add(frame, pos, dst=frame)
-            cv2.subtract(frame, neg, dst=frame)
+            # Independent bank entries and row shifts for the two halves: a static scene never
+            # renders bit-identical twice (a real sensor's noise does not repeat either).
+            i, j = rng.integers(len(self.noise), size=2)
+            a, b = rng.integers(_NOISE_SHIFT_ROWS, size=2)
+            h = self.height
+            cv2.add(frame, self.noise[int(i)][0][a : a + h], dst=frame)
+            cv2.subtract(frame, self.noise[int(j)][1][b : b + h], dst=frame)
         return frame
 
     def _render_ground(self, cam: CameraPose) -> NDArray[np.uint8]:

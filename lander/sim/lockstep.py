@@ -183,22 +183,50 @@ class World:
             battery_fraction=self.battery,
         )
 
-    def render(self) -> NDArray[np.uint8]:
+    def camera_view(self) -> CameraView:
+        """What the camera needs of the true world at this instant (a copy: safe to use elsewhere)."""
         q = self.quad.state
-        rot = q.rot_ned_frd()
-        pad = self.robot.pad_center_ned_m()
-        blur = (0.0, 0.0)
-        if self.sim.camera.motion_blur:
-            cam = self.renderer.camera_pose(q.position_ned_m, rot)
-            depth = max(float(cam.rot_ned_cam[:, 2] @ (pad - cam.position_ned_m)), 0.3)
-            rv = np.array([*self.robot.velocity_ne_mps(), 0.0]) - q.velocity_ned_mps
-            rv_cam = cam.rot_ned_cam.T @ rv
-            f = float(self.renderer.k[0, 0])
-            blur = (
-                f * rv_cam[0] / depth * self.sim.camera.exposure_s,
-                f * rv_cam[1] / depth * self.sim.camera.exposure_s,
-            )
-        return self.renderer.render(q.position_ned_m, rot, pad, self.robot.heading_rad, self.rng, blur)
+        return CameraView(
+            position_ned_m=q.position_ned_m.copy(),
+            rot_ned_frd=q.rot_ned_frd(),
+            velocity_ned_mps=q.velocity_ned_mps.copy(),
+            pad_ned_m=self.robot.pad_center_ned_m().copy(),
+            pad_heading_rad=self.robot.heading_rad,
+            robot_velocity_ne_mps=self.robot.velocity_ne_mps().copy(),
+        )
+
+    def render(self) -> NDArray[np.uint8]:
+        return render_view(self.renderer, self.sim, self.camera_view(), self.rng)
+
+
+@dataclass(frozen=True, slots=True)
+class CameraView:
+    position_ned_m: Vec
+    rot_ned_frd: NDArray[np.float64]
+    velocity_ned_mps: Vec
+    pad_ned_m: Vec
+    pad_heading_rad: float
+    robot_velocity_ne_mps: Vec
+
+
+def render_view(
+    renderer: PadRenderer, sim: SimConfig, view: CameraView, rng: np.random.Generator
+) -> NDArray[np.uint8]:
+    """One camera frame of ``view``, with motion blur from the relative motion during exposure."""
+    blur = (0.0, 0.0)
+    if sim.camera.motion_blur:
+        cam = renderer.camera_pose(view.position_ned_m, view.rot_ned_frd)
+        depth = max(float(cam.rot_ned_cam[:, 2] @ (view.pad_ned_m - cam.position_ned_m)), 0.3)
+        rv = np.array([*view.robot_velocity_ne_mps, 0.0]) - view.velocity_ned_mps
+        rv_cam = cam.rot_ned_cam.T @ rv
+        f = float(renderer.k[0, 0])
+        blur = (
+            f * rv_cam[0] / depth * sim.camera.exposure_s,
+            f * rv_cam[1] / depth * sim.camera.exposure_s,
+        )
+    return renderer.render(
+        view.position_ned_m, view.rot_ned_frd, view.pad_ned_m, view.pad_heading_rad, rng, blur
+    )
 
 
 TickHook = Callable[[TickInputs, TickOutput, World], None]
@@ -290,6 +318,18 @@ def run_landing(
     return _judge(seed, world, pipeline, aborted_before_touchdown, released, frames, detections, ticks)
 
 
+def touchdown_outcome(sim: SimConfig, td: Touchdown) -> str:
+    """landed (on the roof, near the centre, gently), crashed (too fast) or missed."""
+    too_fast = td.vertical_speed_mps > sim.landed_max_vertical_speed_mps or (
+        td.on_roof and td.horizontal_speed_mps > sim.landed_max_horizontal_speed_mps
+    )
+    if too_fast:
+        return "crashed"
+    if td.on_roof and td.error_m <= sim.landed_radius_m:
+        return "landed"
+    return "missed"
+
+
 def _judge(
     seed: int,
     world: World,
@@ -310,15 +350,7 @@ def _judge(
     elif td is not None:
         speeds = (td.horizontal_speed_mps, td.vertical_speed_mps)
         err = td.error_m
-        too_fast = td.vertical_speed_mps > sim.landed_max_vertical_speed_mps or (
-            td.on_roof and td.horizontal_speed_mps > sim.landed_max_horizontal_speed_mps
-        )
-        if too_fast:
-            outcome = "crashed"
-        elif td.on_roof and td.error_m <= sim.landed_radius_m:
-            outcome = "landed"
-        else:
-            outcome = "missed"
+        outcome = touchdown_outcome(sim, td)
         if first is not None:
             time_to_land = td.time_s - first
     return RunResult(

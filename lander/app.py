@@ -1,0 +1,605 @@
+"""`lander fly`: the one asyncio process that flies a landing.
+
+Cooperating tasks under one ``TaskGroup``: camera capture (a thread, newest frame wins) feeding
+perception (a worker thread), telemetry (MAVSDK subscriptions), the control loop (one pipeline
+tick per new detection, and on a deadline so setpoints never stop flowing), the recorder (behind
+its own queue) and an event-loop lag monitor.  With a ``sim:`` section the fake PX4 and the
+simulated camera run in this same process and MAVSDK talks to the fake over loopback UDP.
+
+Whatever ends the flight — landing, abort, a pilot's takeover, a lost link, a signal, a task that
+died — ends in :meth:`Flight._safe_stop`: land or hold as configured unless the pilot has control.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import math
+import signal
+import socket
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from enum import IntEnum
+from typing import Any
+
+import numpy as np
+import structlog
+
+from lander.camera.base import CameraError, FrameSource
+from lander.camera.capture import CameraCapture, CameraHealth
+from lander.clock import Clock, MonotonicClock
+from lander.config import AbortAction, MissionConfig
+from lander.fsm import TERMINAL, Phase
+from lander.perception.frame import FrameResult, Perception, TrackingPerception
+from lander.pipeline import LandingPipeline, TickInputs
+from lander.record.base import NullRecorder, Recorder, TickTimings
+from lander.telemetry import Command, LandedState, Setpoint
+from lander.vehicle.base import VehicleError, VehicleFailure
+from lander.vehicle.mavsdk_vehicle import MavsdkVehicle
+
+log = structlog.get_logger("lander.fly")
+
+_LAG_PROBE_S = 0.01
+_TAKEOFF_TIMEOUT_S = 40.0
+_LANDING_WAIT_S = 60.0
+
+
+class ExitCode(IntEnum):
+    LANDED = 0
+    NOT_LANDED = 1  # aborted, missed, timed out
+    BAD_INPUT = 2  # a bad config (the CLI's)
+    VEHICLE = 3  # no connection, not ready, arming or offboard refused
+    LINK_LOST = 4
+    PILOT = 5  # a pilot took over
+    CAMERA = 6
+    INTERRUPTED = 130
+
+
+class _LinkLost(Exception):
+    pass
+
+
+class _Interrupted(Exception):
+    pass
+
+
+@dataclass
+class _Detection:
+    sequence: int
+    frame_capture_s: float
+    frame_received_s: float
+    detect_start_s: float
+    detect_end_s: float
+    result: FrameResult
+
+
+@dataclass
+class FlightSummary:
+    mission: str
+    outcome: str  # landed | missed | crashed | aborted | released | link_lost | vehicle_error | ...
+    exit_code: int
+    message: str = ""
+    time_to_land_s: float | None = None
+    touchdown_error_m: float | None = None
+    retries: int = 0
+    ticks: int = 0
+    frames: int = 0
+    detections: int = 0
+    setpoints_sent: int = 0
+    setpoint_rate_hz: float | None = None
+    max_setpoint_gap_s: float | None = None
+    loop_lag_max_s: float = 0.0
+    loop_lag_p99_s: float = 0.0
+    frame_to_setpoint_p95_s: float | None = None
+    processing_p95_s: float | None = None
+    latency_ratio_p95: float | None = None
+    record_path: str | None = None
+    transitions: list[dict[str, Any]] = field(default_factory=list)
+
+    def as_json(self) -> dict[str, Any]:
+        return {k: v for k, v in self.__dict__.items()}
+
+    def lines(self) -> list[str]:
+        def f(x: float | None, unit: str, nd: int = 2) -> str:
+            return "n/a" if x is None else f"{x:.{nd}f} {unit}"
+
+        lat_ms = None if self.frame_to_setpoint_p95_s is None else self.frame_to_setpoint_p95_s * 1e3
+        proc_ms = None if self.processing_p95_s is None else self.processing_p95_s * 1e3
+        head = f"mission {self.mission}: {self.outcome} (exit {self.exit_code})"
+        out = [
+            head + (f" — {self.message}" if self.message else ""),
+            f"  time to land {f(self.time_to_land_s, 's', 1)}, "
+            f"touchdown error {f(self.touchdown_error_m, 'm', 3)}, retries {self.retries}",
+            f"  {self.ticks} ticks, {self.frames} frames, {self.detections} detections, "
+            f"{self.setpoints_sent} setpoints at {f(self.setpoint_rate_hz, 'Hz', 1)} "
+            f"(longest gap {f(self.max_setpoint_gap_s, 's', 3)})",
+            f"  frame→setpoint p95 {f(lat_ms, 'ms', 1)} vs processing p95 {f(proc_ms, 'ms', 1)}"
+            f" (ratio {f(self.latency_ratio_p95, '', 2).strip()}); event-loop lag max "
+            f"{self.loop_lag_max_s * 1e3:.1f} ms, p99 {self.loop_lag_p99_s * 1e3:.1f} ms",
+        ]
+        if self.record_path:
+            out.append(f"  recorded to {self.record_path}")
+        return out
+
+
+def _free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _p(values: list[float], q: float) -> float | None:
+    return float(np.percentile(values, q)) if values else None
+
+
+class Flight:
+    """One `lander fly` run.  Build it, then ``await run()``; the summary says how it went."""
+
+    def __init__(
+        self,
+        mission: MissionConfig,
+        recorder: Recorder | None = None,
+        clock: Clock | None = None,
+        record_path: str | None = None,
+    ) -> None:
+        self.mission = mission
+        self.clock = clock or MonotonicClock()
+        self.recorder: Recorder = recorder or NullRecorder()
+        self.record_path = record_path
+        self.fake: Any = None  # lander.sim.mavlink_vehicle.FakeVehicle when the vehicle is built in
+        self.vehicle: MavsdkVehicle | None = None
+        self.capture: CameraCapture | None = None
+        self.pipeline: LandingPipeline | None = None
+        self.stop_requested = asyncio.Event()
+        self._detection: _Detection | None = None
+        self._detection_ready = asyncio.Event()
+        self._lags_s: list[float] = []
+        self._latency_s: list[float] = []
+        self._processing_s: list[float] = []
+        self._send_times_s: list[float] = []
+        self._frames = 0
+        self._detections = 0
+        self._ticks = 0
+        self._offboard = False
+        self._disarm_requested_s: float | None = None
+        self._handed_over = False
+        self._in_control = False  # armed by us, or in offboard: a stop must hand over
+
+    # ------------------------------------------------------------------ set-up
+    def _embedded(self) -> bool:
+        return self.mission.sim is not None and self.mission.sim.vehicle == "internal"
+
+    async def _start_fake(self) -> str:
+        from lander.sim.mavlink_vehicle import FakeVehicle
+
+        port = _free_udp_port()
+        self.fake = FakeVehicle(self.mission, ("127.0.0.1", port))
+        await self.fake.start()
+        return f"udpin://127.0.0.1:{port}"
+
+    def _camera_source(self) -> FrameSource:
+        m = self.mission
+        if m.sim is not None and m.camera.source == "sim":
+            from lander.camera.sim_source import SimCameraSource
+
+            if self.fake is None:
+                raise CameraError("the simulated camera needs the built-in vehicle (sim.vehicle: internal)")
+            fake = self.fake
+            return SimCameraSource(m, fake.camera_view, lambda: fake.sim_time_s, self.clock, m.sim.seed)
+        if m.camera.source == "sim":
+            raise CameraError("camera.source is 'sim' but the mission has no `sim:` section")
+        from lander.camera.opencv_source import OpenCvSource
+
+        return OpenCvSource(m.camera, self.clock)
+
+    # ------------------------------------------------------------------ run
+    async def run(self) -> FlightSummary:
+        loop = asyncio.get_running_loop()
+        # Capture, perception and the recorder are threads: a short GIL switch interval keeps the
+        # event loop's wake-ups (setpoints, telemetry) prompt while they hold it.
+        sys.setswitchinterval(0.001)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            # not the main thread (tests): no signal handling
+            with contextlib.suppress(NotImplementedError, RuntimeError, ValueError):
+                loop.add_signal_handler(sig, self._on_signal, sig)
+        try:
+            return await self._run()
+        finally:
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                with contextlib.suppress(NotImplementedError, RuntimeError, ValueError):
+                    loop.remove_signal_handler(sig)
+
+    def _on_signal(self, sig: int) -> None:
+        log.warning("signal received: safe stop", signal=signal.Signals(sig).name)
+        self.stop_requested.set()
+
+    async def _run(self) -> FlightSummary:
+        m = self.mission
+        url = m.connection.url
+        helpers: list[asyncio.Task[None]] = []
+        outcome, code, message = "aborted", ExitCode.NOT_LANDED, ""
+        try:
+            async with asyncio.TaskGroup() as group:
+                if self._embedded():
+                    url = await self._start_fake()
+                    helpers.append(group.create_task(self._guard("fake vehicle", self.fake.run())))
+                connection = m.connection.model_copy(update={"url": url})
+                self.vehicle = MavsdkVehicle(connection, m.controller, self.clock)
+                helpers.append(group.create_task(self._guard("lag monitor", self._monitor_lag())))
+                try:
+                    outcome, code, message = await self._fly(group, helpers)
+                finally:
+                    for task in helpers:
+                        task.cancel()
+        except* VehicleError as eg:
+            exc = eg.exceptions[0]
+            assert isinstance(exc, VehicleError)
+            outcome, message = "vehicle_error", exc.message
+            code = ExitCode.LINK_LOST if exc.failure is VehicleFailure.LINK_LOST else ExitCode.VEHICLE
+            log.error("vehicle", failure=exc.failure.value, message=exc.message)
+            await self._safe_stop("vehicle error")
+        except* CameraError as eg:
+            outcome, code, message = "camera_error", ExitCode.CAMERA, str(eg.exceptions[0])
+            log.error("camera", message=message)
+            await self._safe_stop("camera error")
+        except* _TaskDied as eg:
+            outcome, code, message = "task_died", ExitCode.NOT_LANDED, str(eg.exceptions[0])
+            log.error("a task died: safe stop", message=message)
+            await self._safe_stop("task died")
+        finally:
+            await self._teardown()
+        return self._summary(outcome, int(code), message)
+
+    async def _guard(self, name: str, coro: Any) -> None:
+        """A helper task that ends on its own (or fails) takes the flight to a safe stop."""
+        try:
+            await coro
+        except asyncio.CancelledError:
+            raise
+        except Exception as exc:
+            raise _TaskDied(f"{name} failed: {exc!r}") from exc
+        raise _TaskDied(f"{name} stopped unexpectedly")
+
+    async def _fly(
+        self, group: asyncio.TaskGroup, helpers: list[asyncio.Task[None]]
+    ) -> tuple[str, ExitCode, str]:
+        m = self.mission
+        vehicle = self.vehicle
+        assert vehicle is not None
+        await vehicle.connect(m.connection.ready_timeout_s)
+        helpers.append(group.create_task(self._guard("telemetry", vehicle.run_telemetry())))
+        await vehicle.wait_ready(m.connection.ready_timeout_s)
+        source = await asyncio.to_thread(self._camera_source)  # renderer set-up takes ~0.2 s
+        self.capture = CameraCapture(
+            source,
+            (m.camera.intrinsics.height_px, m.camera.intrinsics.width_px),
+            self.clock,
+            asyncio.get_running_loop(),
+        )
+        await asyncio.to_thread(self.capture.start)
+        helpers.append(group.create_task(self._guard("perception", self._perceive())))
+        try:
+            await self._take_off()
+        except _LinkLost:
+            return await self._link_lost()
+        except _Interrupted:
+            await self._safe_stop("interrupted")
+            return "interrupted", ExitCode.INTERRUPTED, "stopped by a signal"
+        return await self._control()
+
+    async def _take_off(self) -> None:
+        vehicle = self.vehicle
+        assert vehicle is not None
+        tel = vehicle.telemetry()
+        in_air = tel is not None and tel.landed_state is LandedState.IN_AIR and tel.armed
+        if not in_air:
+            await vehicle.arm()
+            self._in_control = True
+            log.info("armed")
+            target_m = self.mission.connection.autopilot_takeoff_altitude_m
+            await vehicle.takeoff(target_m)
+            log.info("autopilot takeoff", altitude_m=target_m)
+            deadline = self.clock.now_s() + _TAKEOFF_TIMEOUT_S
+            start_d = tel.position_ned_m[2] if tel is not None else 0.0
+            while True:
+                if self.stop_requested.is_set():
+                    raise _Interrupted
+                self._check_link()
+                tel = vehicle.telemetry()
+                if tel is not None and start_d - tel.position_ned_m[2] >= 0.9 * target_m:
+                    break
+                if self.clock.now_s() > deadline:
+                    raise VehicleError(VehicleFailure.TAKEOFF_FAILED, "takeoff did not reach its altitude")
+                await asyncio.sleep(0.05)
+        tel = vehicle.telemetry()
+        yaw_deg = math.degrees(tel.attitude.yaw_rad) if tel and math.isfinite(tel.attitude.yaw_rad) else 0.0
+        await vehicle.start_offboard(Setpoint((0.0, 0.0, 0.0), yaw_deg))
+        self._offboard = True
+        self._in_control = True
+        log.info("offboard started")
+
+    def _check_link(self) -> None:
+        assert self.vehicle is not None
+        last = self.vehicle.last_message_s()
+        if last is not None and self.clock.now_s() - last > self.mission.connection.link_timeout_s:
+            raise _LinkLost
+
+    async def _perceive(self) -> None:
+        capture = self.capture
+        vehicle = self.vehicle
+        assert capture is not None and vehicle is not None
+        tracker = TrackingPerception(await asyncio.to_thread(Perception, self.mission))
+        loop = asyncio.get_running_loop()
+        with ThreadPoolExecutor(max_workers=1, thread_name_prefix="perception") as pool:
+            while True:
+                await capture.new_frame.wait()
+                capture.new_frame.clear()
+                frame = capture.take()
+                if frame is None:
+                    if capture.health() is CameraHealth.ENDED:
+                        log.error("camera ended: no more frames; the state machine will lose the pad")
+                        await asyncio.Event().wait()  # nothing more to do; keep the flight going
+                    continue
+                tel = vehicle.telemetry()
+                attitude = tel.attitude if tel is not None and math.isfinite(tel.attitude.roll_rad) else None
+                start = self.clock.now_s()
+                result = await loop.run_in_executor(
+                    pool, tracker.process, frame.image, frame.capture_time_s, attitude
+                )
+                end = self.clock.now_s()
+                self._frames += 1
+                self._detections += result.fix is not None
+                self.recorder.frame(frame, result, attitude)
+                self._detection = _Detection(
+                    frame.sequence, frame.capture_time_s, frame.received_s, start, end, result
+                )
+                self._detection_ready.set()
+
+    async def _control(self) -> tuple[str, ExitCode, str]:
+        m = self.mission
+        vehicle = self.vehicle
+        assert vehicle is not None and self.capture is not None
+        period = 1.0 / m.connection.setpoint_rate_hz
+        self.pipeline = pipeline = LandingPipeline(m, start_time_s=self.clock.now_s())
+        self.recorder.run_started(pipeline.start_time_s, "live", m.sim.seed if m.sim else None)
+        last_sent_s = self.clock.now_s()
+        camera_state = CameraHealth.STARTING
+        try:
+            while True:
+                timeout = max(0.0, last_sent_s + period - self.clock.now_s())
+                with contextlib.suppress(TimeoutError):
+                    await asyncio.wait_for(self._detection_ready.wait(), timeout)
+                self._detection_ready.clear()
+                detection, self._detection = self._detection, None
+                if self.stop_requested.is_set():
+                    raise _Interrupted
+                self._check_link()
+                health = self.capture.health()
+                if health is not camera_state:
+                    level = "info" if health is CameraHealth.OK else "warning"
+                    getattr(log, level)("camera", health=health.value)
+                    self.recorder.note(self.clock.now_s(), level, f"camera {health.value}")
+                    camera_state = health
+                tel = vehicle.telemetry()
+                if tel is None:
+                    continue
+                start = self.clock.now_s()
+                inputs = TickInputs(start, tel, detection.result if detection else None)
+                out = pipeline.step(inputs)
+                end = self.clock.now_s()
+                self._ticks += 1
+                sent = await self._act(out.command, out.setpoint)
+                sent_s = self.clock.now_s()
+                last_sent_s = sent_s  # the deadline runs from the last tick, sent or not
+                if sent is not None:
+                    self._send_times_s.append(sent_s)
+                if detection is not None and sent is not None:
+                    self._latency_s.append(sent_s - detection.frame_received_s)
+                    self._processing_s.append(
+                        (detection.detect_end_s - detection.detect_start_s) + (end - start)
+                    )
+                self.recorder.telemetry(tel)
+                self.recorder.tick(
+                    inputs,
+                    out,
+                    sent,
+                    TickTimings(
+                        detection.frame_capture_s if detection else None,
+                        detection.frame_received_s if detection else None,
+                        detection.detect_start_s if detection else None,
+                        detection.detect_end_s if detection else None,
+                        start,
+                        end,
+                        sent_s if sent is not None else None,
+                    ),
+                    detection.sequence if detection else None,
+                )
+                if self.fake is not None:
+                    self.recorder.truth(start, self.fake.camera_view())
+                if out.transition is not None:
+                    tr = out.transition
+                    log.info("transition", source=tr.source.value, target=tr.target.value, reason=tr.reason)
+                    self.recorder.note(start, "info", f"{tr.source.value} -> {tr.target.value}: {tr.reason}")
+                if out.phase in TERMINAL:
+                    return await self._finish(out.phase)
+        except _LinkLost:
+            return await self._link_lost()
+        except _Interrupted:
+            await self._safe_stop("interrupted")
+            return "interrupted", ExitCode.INTERRUPTED, "stopped by a signal"
+
+    async def _act(self, command: Command, setpoint: Setpoint | None) -> Setpoint | None:
+        vehicle = self.vehicle
+        assert vehicle is not None
+        if vehicle.released or command is Command.RELEASE:
+            return None
+        if command is Command.DISARM:
+            now = self.clock.now_s()
+            if self._disarm_requested_s is None or now - self._disarm_requested_s > 1.0:
+                self._disarm_requested_s = now
+                try:
+                    await vehicle.disarm()
+                    self._offboard = False
+                    self._in_control = False
+                except VehicleError as exc:
+                    log.warning("disarm refused; retrying", error=exc.message)
+            # until the motors stop, keep pressing gently onto the pad
+        if command in (Command.LAND, Command.HOLD):
+            return None  # handled when the phase ends (ABORT)
+        if setpoint is None:
+            return None
+        return setpoint if await vehicle.send_setpoint(setpoint) else None
+
+    async def _finish(self, phase: Phase) -> tuple[str, ExitCode, str]:
+        assert self.vehicle is not None and self.pipeline is not None
+        if phase is Phase.RELEASED:
+            log.warning("the pilot has control: lander commands nothing more")
+            return "released", ExitCode.PILOT, "a pilot took over"
+        if phase is Phase.ABORT:
+            last = self.pipeline.fsm.history[-1] if self.pipeline.fsm.history else None
+            await self._safe_stop(last.reason if last else "abort")
+            await self._wait_landed()
+            return self._judged("aborted"), ExitCode.NOT_LANDED, last.reason if last else "aborted"
+        outcome = self._judged("landed")
+        return outcome, ExitCode.LANDED if outcome == "landed" else ExitCode.NOT_LANDED, ""
+
+    def _judged(self, default: str) -> str:
+        """With the built-in vehicle, the truth judges the touchdown (never the pipeline)."""
+        if self.fake is None or default != "landed":
+            return default
+        from lander.sim.lockstep import touchdown_outcome
+
+        td = self.fake.px4.world.touchdown
+        if td is None:
+            return "timeout"
+        return touchdown_outcome(self.fake.px4.sim, td)
+
+    async def _wait_landed(self) -> None:
+        vehicle = self.vehicle
+        assert vehicle is not None
+        if vehicle.released:
+            return
+        deadline = self.clock.now_s() + _LANDING_WAIT_S
+        while self.clock.now_s() < deadline:
+            tel = vehicle.telemetry()
+            if tel is not None and not tel.armed:
+                log.info("vehicle landed and disarmed")
+                return
+            if self.stop_requested.is_set():
+                return
+            await asyncio.sleep(0.2)
+        log.warning("vehicle still armed after the hand-over; the autopilot has it")
+
+    async def _link_lost(self) -> tuple[str, ExitCode, str]:
+        m = self.mission
+        vehicle = self.vehicle
+        assert vehicle is not None
+        log.error(
+            "link lost: no telemetry; the autopilot's own failsafe has the vehicle",
+            timeout_s=m.connection.link_timeout_s,
+        )
+        self._offboard = False  # setpoints are not getting through; the autopilot leaves offboard itself
+        self._in_control = False
+        deadline = self.clock.now_s() + m.connection.link_grace_s
+        while self.clock.now_s() < deadline:
+            last = vehicle.last_message_s()
+            if last is not None and self.clock.now_s() - last < 0.5:
+                log.warning("link back: handing over to the autopilot's landing")
+                await self._command_abort_action(force=True)
+                break
+            await asyncio.sleep(0.1)
+        return "link_lost", ExitCode.LINK_LOST, "MAVLink link lost"
+
+    async def _command_abort_action(self, force: bool = False) -> None:
+        vehicle = self.vehicle
+        if vehicle is None or vehicle.released:
+            return
+        try:
+            if self.mission.fsm.abort_action is AbortAction.LAND:
+                await vehicle.land()
+            else:
+                await vehicle.hold()
+        except VehicleError as exc:
+            log.error("hand-over refused", error=exc.message)
+
+    async def _safe_stop(self, why: str) -> None:
+        """Out of offboard into the autopilot's land or hold, unless the pilot has control."""
+        vehicle = self.vehicle
+        if self._handed_over or vehicle is None or vehicle.released or not self._in_control:
+            return
+        self._handed_over = True
+        self._offboard = False
+        self._in_control = False
+        log.warning("safe stop", reason=why, action=self.mission.fsm.abort_action.value)
+        await self._command_abort_action()
+
+    async def _monitor_lag(self) -> None:
+        loop = asyncio.get_running_loop()
+        while True:
+            start = loop.time()
+            await asyncio.sleep(_LAG_PROBE_S)
+            self._lags_s.append(max(0.0, loop.time() - start - _LAG_PROBE_S))
+
+    async def _teardown(self) -> None:
+        if self.capture is not None:
+            await asyncio.to_thread(self.capture.stop)
+        if self.vehicle is not None:
+            await self.vehicle.close()
+        if self.fake is not None:
+            self.fake.close()
+
+    def _summary(self, outcome: str, code: int, message: str) -> FlightSummary:
+        pipeline = self.pipeline
+        td_error = ttl = None
+        transitions: list[dict[str, Any]] = []
+        retries = 0
+        if pipeline is not None:
+            retries = pipeline.fsm.retries
+            transitions = [
+                {
+                    "time_s": t.time_s - pipeline.start_time_s,
+                    "from": t.source.value,
+                    "to": t.target.value,
+                    "event": t.event.value,
+                    "reason": t.reason,
+                }
+                for t in pipeline.fsm.history
+            ]
+            touchdown = next((t for t in pipeline.fsm.history if t.target is Phase.TOUCHDOWN), None)
+            if touchdown is not None and pipeline.first_detection_s is not None:
+                ttl = touchdown.time_s - pipeline.first_detection_s
+        if self.fake is not None and self.fake.px4.world.touchdown is not None:
+            td_error = self.fake.px4.world.touchdown.error_m
+        gaps = np.diff(self._send_times_s) if len(self._send_times_s) > 1 else np.array([])
+        rate = None
+        if len(self._send_times_s) > 1:
+            rate = (len(self._send_times_s) - 1) / (self._send_times_s[-1] - self._send_times_s[0])
+        lat95 = _p(self._latency_s, 95)
+        proc95 = _p(self._processing_s, 95)
+        return FlightSummary(
+            mission=self.mission.name,
+            outcome=outcome,
+            exit_code=code,
+            message=message,
+            time_to_land_s=ttl,
+            touchdown_error_m=td_error,
+            retries=retries,
+            ticks=self._ticks,
+            frames=self._frames,
+            detections=self._detections,
+            setpoints_sent=self.vehicle.setpoints_sent if self.vehicle else 0,
+            setpoint_rate_hz=rate,
+            max_setpoint_gap_s=float(gaps.max()) if gaps.size else None,
+            loop_lag_max_s=max(self._lags_s, default=0.0),
+            loop_lag_p99_s=_p(self._lags_s, 99) or 0.0,
+            frame_to_setpoint_p95_s=lat95,
+            processing_p95_s=proc95,
+            latency_ratio_p95=lat95 / proc95 if lat95 and proc95 else None,
+            record_path=self.record_path,
+            transitions=transitions,
+        )
+
+
+class _TaskDied(Exception):
+    pass

@@ -1,0 +1,1 @@
+"""The camera port: frame sources (OpenCV device, GStreamer, video file, simulated) and capture."""

@@ -1,0 +1,83 @@
+"""OpenCV ``VideoCapture`` sources: a device (index or /dev/videoN), a GStreamer pipeline, a video file.
+
+The only module that opens ``cv2.VideoCapture``.  A video file is played at its own frame rate, so a
+recorded flight video can stand in for the camera.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from lander.camera.base import CameraError, Frame
+from lander.clock import Clock
+from lander.config import CameraConfig
+
+
+class OpenCvSource:
+    def __init__(self, camera: CameraConfig, clock: Clock, exposure: float | None = None) -> None:
+        self._cfg = camera
+        self._clock = clock
+        self._exposure = exposure
+        self._cap: cv2.VideoCapture | None = None
+        self._is_file = False
+        self._next_due_s: float | None = None
+        self._sequence = 0
+        self.frame_period_s = 1.0 / camera.frame_rate_hz
+
+    def open(self) -> None:
+        source = self._cfg.source
+        intr = self._cfg.intrinsics
+        if source.isdigit():
+            cap = cv2.VideoCapture(int(source), cv2.CAP_V4L2)
+        elif "!" in source:
+            cap = cv2.VideoCapture(source, cv2.CAP_GSTREAMER)
+        elif source.startswith("/dev/video"):
+            cap = cv2.VideoCapture(source, cv2.CAP_V4L2)
+        else:
+            if not Path(source).is_file():
+                raise CameraError(f"camera source {source!r} is neither a device, a pipeline nor a file")
+            cap = cv2.VideoCapture(source)
+            self._is_file = True
+        if not cap.isOpened():
+            raise CameraError(f"camera source {source!r} could not be opened")
+        if self._is_file:
+            fps = float(cap.get(cv2.CAP_PROP_FPS))
+            if fps > 0.0:
+                self.frame_period_s = 1.0 / fps
+        else:
+            cap.set(cv2.CAP_PROP_FRAME_WIDTH, intr.width_px)
+            cap.set(cv2.CAP_PROP_FRAME_HEIGHT, intr.height_px)
+            cap.set(cv2.CAP_PROP_FPS, self._cfg.frame_rate_hz)
+            cap.set(cv2.CAP_PROP_BUFFERSIZE, 1)  # newest frame, not a queue of old ones
+            if self._exposure is not None:
+                cap.set(cv2.CAP_PROP_AUTO_EXPOSURE, 1)
+                cap.set(cv2.CAP_PROP_EXPOSURE, self._exposure)
+        self._cap = cap
+
+    def read(self) -> Frame | None:
+        if self._cap is None:
+            return None
+        if self._is_file:
+            now = self._clock.now_s()
+            if self._next_due_s is None:
+                self._next_due_s = now
+            if self._next_due_s > now:
+                time.sleep(self._next_due_s - now)
+            self._next_due_s += self.frame_period_s
+        ok, image = self._cap.read()
+        if not ok or image is None:
+            return None
+        received = self._clock.now_s()
+        grey = np.asarray(cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) if image.ndim == 3 else image, np.uint8)
+        self._sequence += 1
+        # The driver gives no exposure time we can trust across backends: receipt is the stamp.
+        return Frame(grey, received, received, self._sequence)
+
+    def close(self) -> None:
+        if self._cap is not None:
+            self._cap.release()
+            self._cap = None

@@ -1,0 +1,96 @@
+"""The simulated camera: renders the true world of the fake vehicle at its frame rate, in real time.
+
+Each frame is exposed at ``t`` (its capture stamp) and delivered ``sim.camera.latency_s`` later, as
+a USB camera's pipeline would; frame drops and freezes come from ``sim.faults``.  A freeze repeats
+the last image bit for bit, as a stuck driver buffer does.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lander.camera.base import Frame
+from lander.clock import Clock
+from lander.config import MissionConfig
+from lander.perception.frame import Perception
+from lander.sim.camera import PadRenderer
+from lander.sim.lockstep import CameraView, render_view
+
+_ROOF_SIZE_M = (0.7, 0.9)
+
+
+class SimCameraSource:
+    def __init__(
+        self,
+        mission: MissionConfig,
+        view: Callable[[], CameraView],
+        sim_time_s: Callable[[], float],
+        clock: Clock,
+        seed: int,
+    ) -> None:
+        assert mission.sim is not None
+        self._mission = mission
+        self._sim = mission.sim
+        self._view = view
+        self._sim_time_s = sim_time_s
+        self._clock = clock
+        perception = Perception(mission)
+        self._renderer = PadRenderer(
+            mission.camera.intrinsics,
+            perception.mount,
+            perception.layout,
+            seed=seed + 7,
+            noise_std=self._sim.camera.noise_std,
+            ground_texture=self._sim.camera.ground_texture,
+            roof_size_m=_ROOF_SIZE_M,
+        )
+        self._rng = np.random.default_rng(seed + 11)
+        self.frame_period_s = 1.0 / mission.camera.frame_rate_hz
+        self._next_s: float | None = None
+        self._sequence = 0
+        self._last_image: NDArray[np.uint8] | None = None
+        self._pending: deque[tuple[float, float, NDArray[np.uint8]]] = deque()
+
+    def open(self) -> None:
+        self._next_s = self._clock.now_s()
+
+    def _frozen(self) -> bool:
+        f = self._sim.faults
+        t = self._sim_time_s()
+        return (
+            f.camera_freeze_at_s is not None
+            and f.camera_freeze_at_s <= t < f.camera_freeze_at_s + f.camera_freeze_for_s
+        )
+
+    def read(self) -> Frame | None:
+        faults = self._sim.faults
+        latency_s = self._sim.camera.latency_s + faults.extra_latency_s
+        while True:
+            assert self._next_s is not None
+            now = self._clock.now_s()
+            if self._pending and self._pending[0][0] <= now:
+                _, capture_s, image = self._pending.popleft()
+                self._sequence += 1
+                return Frame(image, capture_s, self._clock.now_s(), self._sequence)
+            if now >= self._next_s:
+                # Exposures keep their rhythm while earlier frames are still in the pipe.
+                self._next_s = max(self._next_s + self.frame_period_s, now - self.frame_period_s)
+                if self._rng.random() < faults.frame_drop_prob:
+                    continue
+                if self._frozen() and self._last_image is not None:
+                    image = self._last_image
+                else:
+                    image = render_view(self._renderer, self._sim, self._view(), self._rng)
+                    self._last_image = image
+                self._pending.append((now + latency_s, now, image))
+                continue
+            wake = self._next_s if not self._pending else min(self._next_s, self._pending[0][0])
+            time.sleep(max(wake - now, 0.0))
+
+    def close(self) -> None:
+        pass

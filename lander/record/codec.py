@@ -1,0 +1,148 @@
+"""Exact JSON forms of what crosses the pipeline: telemetry, perception results, setpoints.
+
+Floats go through ``repr`` (Python's JSON does), so a value read back is bit-for-bit the value
+written: replay from detections can then diverge by exactly zero.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from lander.frames import Attitude
+from lander.fsm import Transition
+from lander.perception.detector import MarkerDetection
+from lander.perception.frame import FrameResult
+from lander.perception.pose import PadFix, Rejection
+from lander.telemetry import Command, FlightMode, LandedState, Setpoint, Telemetry
+
+
+def _arr(a: Any) -> Any:
+    return np.asarray(a, np.float64).tolist()
+
+
+def telemetry_to_json(t: Telemetry) -> dict[str, Any]:
+    a = t.attitude
+    return {
+        "time_s": t.time_s,
+        "position_ned_m": list(t.position_ned_m),
+        "velocity_ned_mps": list(t.velocity_ned_mps),
+        "attitude_rpy_rad": [a.roll_rad, a.pitch_rad, a.yaw_rad],
+        "armed": t.armed,
+        "landed_state": t.landed_state.value,
+        "flight_mode": t.flight_mode.value,
+        "battery_fraction": t.battery_fraction,
+    }
+
+
+def telemetry_from_json(d: dict[str, Any]) -> Telemetry:
+    p, v, a = d["position_ned_m"], d["velocity_ned_mps"], d["attitude_rpy_rad"]
+    return Telemetry(
+        time_s=float(d["time_s"]),
+        position_ned_m=(float(p[0]), float(p[1]), float(p[2])),
+        velocity_ned_mps=(float(v[0]), float(v[1]), float(v[2])),
+        attitude=Attitude(float(a[0]), float(a[1]), float(a[2])),
+        armed=bool(d["armed"]),
+        landed_state=LandedState(d["landed_state"]),
+        flight_mode=FlightMode(d["flight_mode"]),
+        battery_fraction=float(d["battery_fraction"]),
+    )
+
+
+def _marker_to_json(m: MarkerDetection) -> dict[str, Any]:
+    return {"id": m.id, "corners_px": _arr(m.corners_px)}
+
+
+def _marker_from_json(d: dict[str, Any]) -> MarkerDetection:
+    return MarkerDetection(int(d["id"]), np.asarray(d["corners_px"], np.float64))
+
+
+def frame_result_to_json(r: FrameResult) -> dict[str, Any]:
+    fix = None
+    if r.fix is not None:
+        f = r.fix
+        fix = {
+            "capture_time_s": f.capture_time_s,
+            "markers": [_marker_to_json(m) for m in f.markers],
+            "position_cam_m": _arr(f.position_cam_m),
+            "rot_cam_pad": _arr(f.rot_cam_pad),
+            "covariance_cam_m2": _arr(f.covariance_cam_m2),
+            "yaw_cam_deg": f.yaw_cam_deg,
+            "position_frd_m": _arr(f.position_frd_m),
+            "yaw_frd_deg": f.yaw_frd_deg,
+            "offset_ned_m": _arr(f.offset_ned_m),
+            "covariance_ned_m2": _arr(f.covariance_ned_m2),
+            "yaw_ned_deg": f.yaw_ned_deg,
+            "reprojection_error_px": f.reprojection_error_px,
+            "markers_used": f.markers_used,
+            "largest_marker_px": f.largest_marker_px,
+        }
+    rejection = None
+    if r.rejection is not None:
+        rejection = {"reason": r.rejection.reason, "reprojection_error_px": r.rejection.reprojection_error_px}
+    return {
+        "capture_time_s": r.capture_time_s,
+        "markers": [_marker_to_json(m) for m in r.markers],
+        "fix": fix,
+        "rejection": rejection,
+    }
+
+
+def frame_result_from_json(d: dict[str, Any]) -> FrameResult:
+    fix = None
+    f = d.get("fix")
+    if f is not None:
+        fix = PadFix(
+            capture_time_s=float(f["capture_time_s"]),
+            markers=tuple(_marker_from_json(m) for m in f["markers"]),
+            position_cam_m=np.asarray(f["position_cam_m"], np.float64),
+            rot_cam_pad=np.asarray(f["rot_cam_pad"], np.float64),
+            covariance_cam_m2=np.asarray(f["covariance_cam_m2"], np.float64),
+            yaw_cam_deg=float(f["yaw_cam_deg"]),
+            position_frd_m=np.asarray(f["position_frd_m"], np.float64),
+            yaw_frd_deg=float(f["yaw_frd_deg"]),
+            offset_ned_m=np.asarray(f["offset_ned_m"], np.float64),
+            covariance_ned_m2=np.asarray(f["covariance_ned_m2"], np.float64),
+            yaw_ned_deg=float(f["yaw_ned_deg"]),
+            reprojection_error_px=float(f["reprojection_error_px"]),
+            markers_used=int(f["markers_used"]),
+            largest_marker_px=float(f["largest_marker_px"]),
+        )
+    rej = d.get("rejection")
+    rejection = None if rej is None else Rejection(str(rej["reason"]), rej["reprojection_error_px"])
+    return FrameResult(
+        capture_time_s=float(d["capture_time_s"]),
+        markers=tuple(_marker_from_json(m) for m in d["markers"]),
+        fix=fix,
+        rejection=rejection,
+    )
+
+
+def setpoint_to_json(s: Setpoint | None) -> dict[str, Any] | None:
+    if s is None:
+        return None
+    return {"velocity_ned_mps": list(s.velocity_ned_mps), "yaw_deg": s.yaw_deg}
+
+
+def setpoint_from_json(d: dict[str, Any] | None) -> Setpoint | None:
+    if d is None:
+        return None
+    v = d["velocity_ned_mps"]
+    return Setpoint((float(v[0]), float(v[1]), float(v[2])), float(d["yaw_deg"]))
+
+
+def transition_to_json(t: Transition | None) -> dict[str, Any] | None:
+    if t is None:
+        return None
+    return {
+        "time_s": t.time_s,
+        "from": t.source.value,
+        "to": t.target.value,
+        "event": t.event.value,
+        "reason": t.reason,
+    }
+
+
+def command_from_json(value: str) -> Command:
+    return Command(value)

@@ -1,0 +1,549 @@
+"""The MCAP flight recorder: every tick, frame and transition, from a writer thread behind queues.
+
+The flight only ever enqueues (never waits on disk).  Ticks and small records go on an unbounded
+queue, frames on a bounded one: if the disk cannot keep up, frames are dropped (counted, logged),
+never ticks.  Chunks are closed at least once a second, so a SIGKILL loses at most the last second;
+``close()`` finishes the file with its summary.  A failing disk stops the recording, not the flight.
+"""
+
+from __future__ import annotations
+
+import base64
+import contextlib
+import json
+import math
+import queue
+import subprocess
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import structlog
+from mcap.writer import CompressionType, Writer
+
+from lander import __version__
+from lander.camera.base import Frame
+from lander.config import MissionConfig
+from lander.frames import Attitude, quaternion_from_rpy
+from lander.perception.frame import FrameResult
+from lander.pipeline import TickInputs, TickOutput
+from lander.record.base import TickTimings
+from lander.record.codec import (
+    frame_result_to_json,
+    setpoint_to_json,
+    telemetry_to_json,
+    transition_to_json,
+)
+from lander.record.schemas import FORMAT_VERSION, TOPICS, schema_bytes
+from lander.sim.lockstep import CameraView
+from lander.telemetry import Setpoint, Telemetry
+
+log = structlog.get_logger("lander.record")
+
+_FLUSH_EVERY_S = 1.0
+_FRAME_QUEUE = 64
+_LOG_LEVELS = {"debug": 1, "info": 2, "warning": 3, "error": 4}
+
+
+class RecorderError(Exception):
+    pass
+
+
+def git_revision() -> str:
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            cwd=Path(__file__).resolve().parent,
+            capture_output=True,
+            text=True,
+            timeout=2.0,
+            check=False,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return out.stdout.strip() or "unknown"
+
+
+def _ns(t_s: float) -> int:
+    return max(0, int(round(t_s * 1e9)))
+
+
+def _stamp(t_s: float) -> dict[str, int]:
+    ns = _ns(t_s)
+    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+
+def _quat(yaw_rad: float, roll_rad: float = 0.0, pitch_rad: float = 0.0) -> dict[str, float]:
+    w, x, y, z = quaternion_from_rpy(roll_rad, pitch_rad, yaw_rad)
+    return {"x": x, "y": y, "z": z, "w": w}
+
+
+def _vec(v: Any) -> dict[str, float]:
+    return {"x": float(v[0]), "y": float(v[1]), "z": float(v[2])}
+
+
+class McapRecorder:
+    """:class:`lander.record.base.Recorder` writing one MCAP file."""
+
+    def __init__(self, path: Path, writer: Writer, stream: Any, mission: MissionConfig) -> None:
+        self.path = path
+        self._writer = writer
+        self._stream = stream
+        self._mission = mission
+        self._channels: dict[str, int] = {}
+        self._records: queue.Queue[tuple[Any, ...] | None] = queue.Queue()
+        self._frames: queue.Queue[tuple[Any, ...]] = queue.Queue(maxsize=_FRAME_QUEUE)
+        self._thread: threading.Thread | None = None
+        self._failed: str | None = None
+        self._closed = False
+        self.frames_dropped = 0
+        self.messages = 0
+        self.ticks_written = 0
+        self.frames_written = 0
+        self._frame_every_n = mission.recording.frame_every_n
+        self._lossless = mission.recording.lossless_frames
+        self._jpeg_params = [int(cv2.IMWRITE_JPEG_QUALITY), mission.recording.jpeg_quality]
+        self._frame_count = 0
+        self._tick_seq = 0
+
+    @classmethod
+    def open(cls, path: str | Path, mission: MissionConfig, source_file: str | None = None) -> McapRecorder:
+        p = Path(path)
+        try:
+            p.parent.mkdir(parents=True, exist_ok=True)
+            stream = p.open("wb")
+        except OSError as exc:
+            raise RecorderError(f"cannot record to {p}: {exc.strerror or exc}") from exc
+        writer = Writer(stream, compression=CompressionType.ZSTD, chunk_size=1024 * 1024)
+        writer.start(profile="", library=f"lander {__version__}")
+        rec = cls(p, writer, stream, mission)
+        for topic, schema in TOPICS.items():
+            schema_id = writer.register_schema(schema, "jsonschema", schema_bytes(schema))
+            rec._channels[topic] = writer.register_channel(topic, "json", schema_id)
+        intr = mission.camera.intrinsics
+        writer.add_metadata(
+            "lander",
+            {
+                "version": __version__,
+                "format_version": FORMAT_VERSION,
+                "git_revision": git_revision(),
+                "mission_name": mission.name,
+                "mission_file": source_file or "",
+                "created_unix_s": repr(time.time()),
+            },
+        )
+        writer.add_metadata("mission", {"json": mission.model_dump_json()})
+        writer.add_metadata(
+            "calibration",
+            {
+                "width_px": str(intr.width_px),
+                "height_px": str(intr.height_px),
+                "fx_px": repr(intr.fx_px),
+                "fy_px": repr(intr.fy_px),
+                "cx_px": repr(intr.cx_px),
+                "cy_px": repr(intr.cy_px),
+                "distortion": json.dumps(list(intr.distortion)),
+                "mount": mission.camera.mount.model_dump_json(),
+            },
+        )
+        writer.flush()  # type: ignore[no-untyped-call]
+        return rec
+
+    # ------------------------------------------------------------------ lifecycle
+    def start(self) -> None:
+        self._thread = threading.Thread(target=self._run, name="mcap-recorder", daemon=True)
+        self._thread.start()
+
+    def close_sync(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        self._records.put(None)
+        if self._thread is not None:
+            self._thread.join()
+        if self._failed is None:
+            try:
+                self._writer.finish()  # type: ignore[no-untyped-call]
+            except OSError as exc:
+                self._fail(f"could not finish the file: {exc}")
+        with contextlib.suppress(OSError):
+            self._stream.close()
+
+    async def close(self) -> None:
+        import asyncio
+
+        await asyncio.to_thread(self.close_sync)
+
+    def report_lines(self) -> list[str]:
+        lines = [
+            f"recorded {self.ticks_written} ticks, {self.frames_written} frames "
+            f"({self.frames_dropped} frames dropped) to {self.path}"
+        ]
+        if self._failed:
+            lines.append(f"recording stopped early: {self._failed}")
+        return lines
+
+    @property
+    def failed(self) -> str | None:
+        return self._failed
+
+    def _fail(self, why: str) -> None:
+        if self._failed is None:
+            self._failed = why
+            log.error("recording stopped; the flight goes on", reason=why, path=str(self.path))
+
+    # ------------------------------------------------------------------ the Recorder port
+    def run_started(self, start_time_s: float, kind: str, seed: int | None = None) -> None:
+        self._records.put(("run", start_time_s, kind, seed))
+
+    def telemetry(self, telemetry: Telemetry) -> None:
+        if not self._failed:
+            self._records.put(("telemetry", telemetry))
+
+    def frame(self, frame: Frame, result: FrameResult, attitude: Attitude | None = None) -> None:
+        if self._failed:
+            return
+        self._frame_count += 1
+        with_image = (self._frame_count - 1) % self._frame_every_n == 0
+        # the frame's bookkeeping is replay-critical: it goes with the records, never dropped
+        self._records.put(("frame", frame.sequence, frame.capture_time_s, frame.received_s, attitude, result))
+        if with_image:
+            try:
+                self._frames.put_nowait(("image", frame, result))
+            except queue.Full:
+                self.frames_dropped += 1
+                if self.frames_dropped in (1, 10, 100) or self.frames_dropped % 1000 == 0:
+                    log.warning("recorder behind: frames dropped", dropped=self.frames_dropped)
+
+    def tick(
+        self,
+        inputs: TickInputs,
+        output: TickOutput,
+        sent: Setpoint | None,
+        timings: TickTimings,
+        frame_sequence: int | None = None,
+    ) -> None:
+        if not self._failed:
+            self._records.put(("tick", inputs, output, sent, timings, frame_sequence))
+
+    def truth(self, time_s: float, view: CameraView) -> None:
+        if not self._failed:
+            self._records.put(("truth", time_s, view))
+
+    def note(self, time_s: float, level: str, text: str) -> None:
+        if not self._failed:
+            self._records.put(("note", time_s, level, text))
+
+    # ------------------------------------------------------------------ the writer thread
+    def _run(self) -> None:
+        last_flush = time.monotonic()
+        done = False
+        while not done:
+            try:
+                item = self._records.get(timeout=0.05)
+            except queue.Empty:
+                item = ()
+            batch = [item]
+            while True:
+                try:
+                    batch.append(self._records.get_nowait())
+                except queue.Empty:
+                    break
+            for it in batch:
+                if it is None:
+                    done = True
+                elif it:
+                    self._write_safely(it)
+            # frames after the records they belong with; at most a few per pass
+            for _ in range(4 if not done else _FRAME_QUEUE):
+                try:
+                    self._write_safely(self._frames.get_nowait())
+                except queue.Empty:
+                    break
+            if time.monotonic() - last_flush >= _FLUSH_EVERY_S and self._failed is None:
+                try:
+                    self._writer.flush()  # type: ignore[no-untyped-call]
+                except OSError as exc:
+                    self._fail(f"disk write failed: {exc.strerror or exc}")
+                last_flush = time.monotonic()
+
+    def _write_safely(self, item: tuple[Any, ...]) -> None:
+        if self._failed is not None:
+            return
+        try:
+            self._write(item)
+        except OSError as exc:
+            self._fail(f"disk write failed: {exc.strerror or exc}")
+
+    def _add(self, topic: str, log_s: float, publish_s: float, body: dict[str, Any]) -> None:
+        data = json.dumps(body, separators=(",", ":"), allow_nan=True).encode()
+        self._writer.add_message(self._channels[topic], _ns(log_s), data, _ns(publish_s))
+        self.messages += 1
+
+    def _write(self, item: tuple[Any, ...]) -> None:
+        kind = item[0]
+        if kind == "tick":
+            self._write_tick(*item[1:])
+        elif kind == "telemetry":
+            tel: Telemetry = item[1]
+            self._add("/telemetry", tel.time_s, tel.time_s, telemetry_to_json(tel))
+        elif kind == "frame":
+            _, seq, capture_s, received_s, attitude, result = item
+            att = None if attitude is None else [attitude.roll_rad, attitude.pitch_rad, attitude.yaw_rad]
+            self._add(
+                "/camera/frame",
+                received_s,
+                capture_s,
+                {
+                    "sequence": seq,
+                    "capture_time_s": capture_s,
+                    "received_s": received_s,
+                    "attitude_rpy_rad": att,
+                },
+            )
+            body = frame_result_to_json(result)
+            body["sequence"] = seq
+            self._add("/perception/detection", received_s, capture_s, body)
+        elif kind == "image":
+            self._write_image(item[1], item[2])
+        elif kind == "truth":
+            self._write_truth(item[1], item[2])
+        elif kind == "note":
+            _, t, level, text = item
+            self._add(
+                "/log",
+                t,
+                t,
+                {
+                    "timestamp": _stamp(t),
+                    "level": _LOG_LEVELS.get(level, 2),
+                    "message": text,
+                    "name": "lander",
+                    "file": "",
+                    "line": 0,
+                },
+            )
+        elif kind == "run":
+            _, start_s, run_kind, seed = item
+            self._writer.add_metadata(
+                "run",
+                {"start_time_s": repr(start_s), "kind": run_kind, "seed": "" if seed is None else str(seed)},
+            )
+
+    def _write_image(self, frame: Frame, result: FrameResult) -> None:
+        if self._lossless:
+            ok, buf = cv2.imencode(".png", frame.image, [int(cv2.IMWRITE_PNG_COMPRESSION), 1])
+            fmt = "png"
+        else:
+            ok, buf = cv2.imencode(".jpg", frame.image, self._jpeg_params)
+            fmt = "jpeg"
+        if not ok:
+            return
+        stamp = _stamp(frame.capture_time_s)
+        self._add(
+            "/camera/image",
+            frame.received_s,
+            frame.capture_time_s,
+            {
+                "timestamp": stamp,
+                "frame_id": "camera",
+                "format": fmt,
+                "data": base64.b64encode(buf.tobytes()).decode(),
+                "sequence": frame.sequence,
+            },
+        )
+        green = {"r": 0.1, "g": 0.9, "b": 0.2, "a": 1.0}
+        polys, texts = [], []
+        for m in result.markers:
+            pts = [{"x": float(u), "y": float(v)} for u, v in m.corners_px]
+            polys.append(
+                {
+                    "timestamp": stamp,
+                    "type": 2,
+                    "points": pts,
+                    "outline_color": green,
+                    "thickness": 2.0,
+                    "outline_colors": [],
+                    "fill_color": {"r": 0, "g": 0, "b": 0, "a": 0},
+                }
+            )
+            texts.append(
+                {
+                    "timestamp": stamp,
+                    "position": pts[0],
+                    "text": str(m.id),
+                    "font_size": 14.0,
+                    "text_color": green,
+                    "background_color": {"r": 0, "g": 0, "b": 0, "a": 0.6},
+                }
+            )
+        self._add(
+            "/camera/markers",
+            frame.received_s,
+            frame.capture_time_s,
+            {"circles": [], "points": polys, "texts": texts},
+        )
+        self.frames_written += 1
+
+    def _write_tick(
+        self,
+        inputs: TickInputs,
+        output: TickOutput,
+        sent: Setpoint | None,
+        timings: TickTimings,
+        frame_sequence: int | None,
+    ) -> None:
+        t = inputs.time_s
+        rec = output.record
+        self._tick_seq += 1
+        self._add(
+            "/tick",
+            t,
+            t,
+            {
+                "seq": self._tick_seq,
+                "time_s": t,
+                "telemetry": telemetry_to_json(inputs.telemetry),
+                "frame_sequence": frame_sequence,
+                "frame": None if inputs.frame is None else frame_result_to_json(inputs.frame),
+                "setpoint": setpoint_to_json(output.setpoint),
+                "command": output.command.value,
+                "phase": output.phase.value,
+                "transition": transition_to_json(output.transition),
+                "sent": setpoint_to_json(sent),
+            },
+        )
+        self.ticks_written += 1
+        self._add(
+            "/fsm/state", t, t, {"time_s": t, "phase": output.phase.value, "command": output.command.value}
+        )
+        if output.transition is not None:
+            self._add("/fsm/transition", t, t, transition_to_json(output.transition) or {})
+        if sent is not None:
+            self._add("/control/setpoint", t, t, {"time_s": t, **(setpoint_to_json(sent) or {})})
+        c = rec.control
+        internals: dict[str, Any] = {
+            "time_s": t,
+            "height_over_pad_m": rec.height_over_pad_m,
+            "horizontal_error_m": rec.horizontal_error_m,
+            "predicted_miss_m": rec.predicted_miss_m,
+        }
+        if c is not None:
+            internals["velocity_ned_mps"] = list(c.velocity_ned_mps)
+            internals["feedforward_mps"] = list(c.feedforward_mps)
+            if c.pid is not None:
+                internals["pid"] = {
+                    "p_mps": list(c.pid.p_mps),
+                    "i_mps": list(c.pid.i_mps),
+                    "d_mps": list(c.pid.d_mps),
+                    "output_mps": list(c.pid.output_mps),
+                    "saturated": c.pid.saturated,
+                }
+            if c.gate is not None:
+                g = c.gate
+                internals["descent_gate"] = {
+                    "height_m": g.height_m,
+                    "horizontal_error_m": g.horizontal_error_m,
+                    "cone_radius_m": g.cone_radius_m,
+                    "fresh_fix": g.fresh_fix,
+                    "aligned": g.aligned,
+                    "descend_speed_mps": g.descend_speed_mps,
+                }
+        self._add("/control/internals", t, t, internals)
+        est = rec.estimate
+        tel = inputs.telemetry
+        transforms = []
+        if all(math.isfinite(x) for x in tel.position_ned_m):
+            a = tel.attitude
+            transforms.append(
+                {
+                    "timestamp": _stamp(t),
+                    "parent_frame_id": "world",
+                    "child_frame_id": "uav",
+                    "translation": _vec(tel.position_ned_m),
+                    "rotation": _quat(a.yaw_rad, a.roll_rad, a.pitch_rad),
+                }
+            )
+        if est is not None:
+            self._add(
+                "/estimator/state",
+                t,
+                t,
+                {
+                    "time_s": t,
+                    "position_ned_m": _as_list(est.position_ned_m),
+                    "velocity_ned_mps": _as_list(est.velocity_ned_mps),
+                    "position_std_m": est.position_std_m,
+                    "velocity_std_mps": est.velocity_std_mps,
+                    "age_s": est.age_s,
+                    "yaw_ned_deg": est.yaw_ned_deg,
+                    "covariance": None if est.covariance is None else np.asarray(est.covariance).tolist(),
+                    "update": None
+                    if rec.update is None
+                    else {
+                        "accepted": rec.update.accepted,
+                        "reset": rec.update.reset,
+                        "mahalanobis2": rec.update.mahalanobis2,
+                    },
+                },
+            )
+            yaw = math.radians(est.yaw_ned_deg) if est.yaw_ned_deg is not None else 0.0
+            pose = {"position": _vec(est.position_ned_m), "orientation": _quat(yaw)}
+            self._add("/pad/pose", t, t, {"timestamp": _stamp(t), "frame_id": "world", "pose": pose})
+            transforms.append(
+                {
+                    "timestamp": _stamp(t),
+                    "parent_frame_id": "world",
+                    "child_frame_id": "pad_estimate",
+                    "translation": pose["position"],
+                    "rotation": pose["orientation"],
+                }
+            )
+        if transforms:
+            self._add("/tf", t, t, {"transforms": transforms})
+        self._add(
+            "/timing",
+            t,
+            t,
+            {
+                "capture_s": timings.capture_s,
+                "received_s": timings.received_s,
+                "detect_start_s": timings.detect_start_s,
+                "detect_end_s": timings.detect_end_s,
+                "tick_start_s": timings.tick_start_s,
+                "tick_end_s": timings.tick_end_s,
+                "sent_s": timings.sent_s,
+            },
+        )
+
+    def _write_truth(self, t: float, view: CameraView) -> None:
+        from lander.frames import rpy_from_rot
+
+        roll, pitch, yaw = rpy_from_rot(view.rot_ned_frd)
+        self._add(
+            "/truth/uav",
+            t,
+            t,
+            {
+                "timestamp": _stamp(t),
+                "frame_id": "world",
+                "pose": {"position": _vec(view.position_ned_m), "orientation": _quat(yaw, roll, pitch)},
+            },
+        )
+        self._add(
+            "/truth/ugv",
+            t,
+            t,
+            {
+                "timestamp": _stamp(t),
+                "frame_id": "world",
+                "pose": {"position": _vec(view.pad_ned_m), "orientation": _quat(view.pad_heading_rad)},
+            },
+        )
+
+
+def _as_list(v: Any) -> list[float]:
+    return [float(x) for x in np.asarray(v).ravel()]

@@ -1,0 +1,295 @@
+"""A PX4-like autopilot around the simulated world: flight modes, commands, failsafes.
+
+This is the behaviour the fake vehicle emulates for everything `lander` uses: arming refused until
+the estimator is ready, takeoff to ``MIS_TAKEOFF_ALT`` in the takeoff mode, offboard refused unless
+setpoints are streaming, offboard loss (0.5 s without a setpoint) → hold, then land, land mode at
+``MPC_LAND_SPEED``, auto-disarm ``COM_DISARM_LAND`` after touchdown, and a pilot taking over in
+position mode.  No I/O and no clock: time comes in as an argument; the MAVLink wire is in
+:mod:`lander.sim.mavlink_vehicle`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lander.config import MissionConfig, SimConfig
+from lander.perception.frame import Perception
+from lander.sim.lockstep import World
+from lander.telemetry import FlightMode, Telemetry
+
+Vec = NDArray[np.float64]
+
+
+class Px4Mode(Enum):
+    """PX4's (main mode, sub mode) pairs as they travel in HEARTBEAT.custom_mode."""
+
+    MANUAL = (1, 0)
+    ALTCTL = (2, 0)
+    POSCTL = (3, 0)
+    READY = (4, 1)
+    TAKEOFF = (4, 2)
+    HOLD = (4, 3)  # AUTO_LOITER
+    RTL = (4, 5)
+    LAND = (4, 6)
+    OFFBOARD = (6, 0)
+
+    @property
+    def custom_mode(self) -> int:
+        main, sub = self.value
+        return (main << 16) | (sub << 24)
+
+    @classmethod
+    def from_main_sub(cls, main: int, sub: int) -> Px4Mode | None:
+        wanted = (main, sub if main == 4 else 0)  # only AUTO uses sub modes
+        return next((mode for mode in cls if mode.value == wanted), None)
+
+    @property
+    def flight_mode(self) -> FlightMode:
+        return _FLIGHT_MODE[self]
+
+
+_FLIGHT_MODE = {
+    Px4Mode.MANUAL: FlightMode.MANUAL,
+    Px4Mode.ALTCTL: FlightMode.ALTCTL,
+    Px4Mode.POSCTL: FlightMode.POSCTL,
+    Px4Mode.READY: FlightMode.OTHER,
+    Px4Mode.TAKEOFF: FlightMode.TAKEOFF,
+    Px4Mode.HOLD: FlightMode.HOLD,
+    Px4Mode.RTL: FlightMode.RETURN,
+    Px4Mode.LAND: FlightMode.LAND,
+    Px4Mode.OFFBOARD: FlightMode.OFFBOARD,
+}
+
+
+class Result(Enum):
+    """MAV_RESULT values the fake answers with."""
+
+    ACCEPTED = 0
+    TEMPORARILY_REJECTED = 1
+    DENIED = 2
+    UNSUPPORTED = 3
+    FAILED = 4
+
+
+@dataclass
+class AutopilotEvent:
+    time_s: float
+    text: str
+
+
+class FakePx4:
+    """The simulated vehicle as PX4 would fly it.  Step it with :meth:`step` on sim time."""
+
+    def __init__(self, mission: MissionConfig, seed: int | None = None) -> None:
+        if mission.sim is None:
+            raise ValueError("the fake autopilot needs the mission's `sim:` section")
+        self.sim: SimConfig = mission.sim
+        self.cfg = mission.sim.autopilot
+        perception = Perception(mission)
+        self.world = World(mission, mission.sim, self.sim.seed if seed is None else seed, perception)
+        self.world.flight_mode = FlightMode.HOLD
+        q = self.world.quad.state
+        q.armed = False
+        self.mode = Px4Mode.HOLD if not q.on_ground else Px4Mode.READY
+        self.time_s = 0.0
+        self.setpoint_ned_mps: Vec = np.zeros(3)
+        self.setpoint_yaw_rad = q.yaw_rad
+        self.last_setpoint_s: float | None = None
+        self.setpoints_received = 0
+        self.hold_target_ned_m: Vec = q.position_ned_m.copy()
+        self.takeoff_target_d_m = 0.0
+        self.failsafe_since_s: float | None = None
+        self.landed_since_s: float | None = None
+        self.events: list[AutopilotEvent] = []
+        self.mode_changes: list[tuple[float, Px4Mode, str]] = []
+        self._pilot_done = False
+        if not q.on_ground:
+            q.armed = True  # a scenario that starts airborne starts armed, holding
+        self.telemetry_state: Telemetry = self.world.telemetry(0.0)
+        self._last_telemetry_s = 0.0
+
+    # ------------------------------------------------------------------ queries
+    @property
+    def armed(self) -> bool:
+        return self.world.quad.state.armed
+
+    @property
+    def on_ground(self) -> bool:
+        return self.world.quad.state.on_ground
+
+    @property
+    def estimator_ready(self) -> bool:
+        return self.time_s >= self.cfg.estimator_ready_after_s
+
+    def sample_telemetry(self) -> Telemetry:
+        """The EKF-like (noisy, drifting) estimate, as the autopilot would publish it."""
+        self.telemetry_state = self.world.telemetry(self.time_s - self._last_telemetry_s)
+        self._last_telemetry_s = self.time_s
+        return self.telemetry_state
+
+    # ------------------------------------------------------------------ commands
+    def _log(self, text: str) -> None:
+        self.events.append(AutopilotEvent(self.time_s, text))
+
+    def _set_mode(self, mode: Px4Mode, why: str) -> None:
+        if mode is not self.mode:
+            self.mode = mode
+            self.world.flight_mode = mode.flight_mode
+            self.mode_changes.append((self.time_s, mode, why))
+            self._log(f"mode {mode.name}: {why}")
+        if mode in (Px4Mode.HOLD, Px4Mode.POSCTL, Px4Mode.LAND):
+            self.hold_target_ned_m = self.world.quad.state.position_ned_m.copy()
+
+    def arm(self, arm: bool, force: bool = False) -> Result:
+        q = self.world.quad.state
+        if arm:
+            if q.armed:
+                return Result.ACCEPTED
+            if not self.estimator_ready and not force:
+                self._log("arming denied: estimator not ready")
+                return Result.TEMPORARILY_REJECTED
+            if self.world.battery < 0.1:
+                return Result.DENIED
+            q.armed = True
+            self.landed_since_s = self.time_s if q.on_ground else None
+            self._log("armed")
+            return Result.ACCEPTED
+        if not q.on_ground and not force:
+            self._log("disarm denied: in air")
+            return Result.DENIED
+        q.armed = False
+        self._log("disarmed")
+        return Result.ACCEPTED
+
+    def takeoff(self, altitude_amsl_m: float | None = None) -> Result:
+        q = self.world.quad.state
+        if not q.armed:
+            return Result.DENIED
+        height = self.cfg.takeoff_altitude_m
+        if altitude_amsl_m is not None and math.isfinite(altitude_amsl_m):
+            height = max(altitude_amsl_m - self.cfg.origin_lat_lon_alt[2], 0.5)
+        self.takeoff_target_d_m = float(q.position_ned_m[2]) - height
+        self._set_mode(Px4Mode.TAKEOFF, f"takeoff to {height:.1f} m")
+        return Result.ACCEPTED
+
+    def land(self) -> Result:
+        self._set_mode(Px4Mode.LAND, "land command")
+        return Result.ACCEPTED
+
+    def request_mode(self, mode: Px4Mode, why: str = "mode command") -> Result:
+        if mode is Px4Mode.OFFBOARD:
+            if not self._setpoints_streaming():
+                self._log("offboard refused: no setpoints streaming")
+                return Result.DENIED
+            self.failsafe_since_s = None
+        if mode is Px4Mode.TAKEOFF:
+            return self.takeoff()
+        if mode is Px4Mode.LAND:
+            return self.land()
+        self._set_mode(mode, why)
+        return Result.ACCEPTED
+
+    def velocity_setpoint(self, velocity_ned_mps: tuple[float, float, float], yaw_rad: float | None) -> None:
+        v = np.asarray(velocity_ned_mps, np.float64)
+        if not np.all(np.isfinite(v)):
+            self._log("non-finite velocity setpoint ignored")
+            return
+        self.setpoint_ned_mps = v
+        if yaw_rad is not None and math.isfinite(yaw_rad):
+            self.setpoint_yaw_rad = yaw_rad
+        self.last_setpoint_s = self.time_s
+        self.setpoints_received += 1
+
+    def _setpoints_streaming(self) -> bool:
+        return (
+            self.last_setpoint_s is not None
+            and self.time_s - self.last_setpoint_s <= self.cfg.offboard_loss_timeout_s
+        )
+
+    # ------------------------------------------------------------------ physics
+    def step(self, dt_s: float) -> None:
+        """Advance the world by one physics step, flying it the way the current mode does."""
+        self._faults()
+        q = self.world.quad.state
+        if self.mode is Px4Mode.OFFBOARD and not self._setpoints_streaming():
+            self._set_mode(Px4Mode.HOLD, "offboard setpoints lost (failsafe)")
+            self.failsafe_since_s = self.time_s
+        if (
+            self.failsafe_since_s is not None
+            and self.mode is Px4Mode.HOLD
+            and self.time_s - self.failsafe_since_s >= self.cfg.failsafe_hold_s
+        ):
+            self._set_mode(Px4Mode.LAND, "offboard loss failsafe: land")
+            self.failsafe_since_s = None
+        velocity = self._velocity_command()
+        yaw = self.setpoint_yaw_rad if self.mode is Px4Mode.OFFBOARD else q.yaw_rad
+        if not q.armed:
+            velocity = np.zeros(3)
+        self.world.step(dt_s, velocity, yaw)
+        self.time_s += dt_s
+        self._land_detector()
+
+    def _velocity_command(self) -> Vec:
+        q = self.world.quad.state
+        pos = q.position_ned_m
+        kp = self.cfg.hold_kp_per_s
+        if self.mode is Px4Mode.OFFBOARD:
+            v = self.setpoint_ned_mps.copy()
+        elif self.mode is Px4Mode.TAKEOFF:
+            err_d = self.takeoff_target_d_m - float(pos[2])
+            v = kp * (self.hold_target_ned_m - pos)
+            v[2] = float(np.clip(1.5 * err_d, -self.cfg.takeoff_speed_mps, self.cfg.takeoff_speed_mps))
+            if abs(err_d) < 0.1:
+                self.hold_target_ned_m = np.array([pos[0], pos[1], self.takeoff_target_d_m])
+                self._set_mode(Px4Mode.HOLD, "takeoff complete")
+        elif self.mode is Px4Mode.LAND:
+            v = kp * (self.hold_target_ned_m - pos)
+            v[2] = self.cfg.land_speed_mps
+        elif self.mode in (Px4Mode.HOLD, Px4Mode.POSCTL, Px4Mode.ALTCTL, Px4Mode.MANUAL, Px4Mode.RTL):
+            v = kp * (self.hold_target_ned_m - pos)
+            if q.on_ground:
+                v[2] = 0.0
+        else:
+            v = np.zeros(3)
+        speed = float(np.hypot(v[0], v[1]))
+        if speed > self.cfg.max_speed_mps:
+            v[:2] *= self.cfg.max_speed_mps / speed
+        return v
+
+    def _land_detector(self) -> None:
+        q = self.world.quad.state
+        if q.on_ground and q.armed:
+            if self.landed_since_s is None:
+                self.landed_since_s = self.time_s
+                self._log("landed")
+            takeoff_pending = self.mode is Px4Mode.TAKEOFF or (
+                self.mode is Px4Mode.OFFBOARD and self.setpoint_ned_mps[2] < -0.2
+            )
+            if not takeoff_pending and self.time_s - self.landed_since_s >= self.cfg.disarm_after_land_s:
+                q.armed = False
+                self._log("auto-disarmed after landing")
+                if self.mode is Px4Mode.LAND:
+                    self._set_mode(Px4Mode.READY, "landed")
+        elif not q.on_ground:
+            self.landed_since_s = None
+
+    def _faults(self) -> None:
+        f = self.sim.faults
+        if (
+            f.pilot_takeover_at_s is not None
+            and not self._pilot_done
+            and self.time_s >= f.pilot_takeover_at_s
+        ):
+            self._pilot_done = True
+            self._set_mode(Px4Mode.POSCTL, "pilot took over (fault)")
+
+    def link_down(self) -> bool:
+        f = self.sim.faults
+        return f.link_drop_at_s is not None and (
+            f.link_drop_at_s <= self.time_s < f.link_drop_at_s + f.link_drop_for_s
+        )

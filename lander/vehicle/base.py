@@ -1,0 +1,63 @@
+"""The vehicle protocol (connect, arm, take off, offboard velocity, land, telemetry) and its errors."""
+
+from __future__ import annotations
+
+from enum import StrEnum
+from typing import Protocol
+
+from lander.telemetry import Setpoint, Telemetry
+
+
+class VehicleFailure(StrEnum):
+    """Why the vehicle could not do what was asked; each maps to an exit code of `lander fly`."""
+
+    CONNECT = "connect"  # no autopilot answered on the connection url
+    NOT_READY = "not_ready"  # the autopilot never reported itself ready to arm
+    ARMING_REFUSED = "arming_refused"
+    TAKEOFF_FAILED = "takeoff_failed"
+    OFFBOARD_REFUSED = "offboard_refused"
+    LINK_LOST = "link_lost"
+    COMMAND_FAILED = "command_failed"
+
+
+class VehicleError(Exception):
+    def __init__(self, failure: VehicleFailure, message: str) -> None:
+        super().__init__(message)
+        self.failure = failure
+        self.message = message
+
+
+class Vehicle(Protocol):
+    """An autopilot flown by velocity setpoints.  All times are on the app's clock."""
+
+    async def connect(self, timeout_s: float) -> None: ...
+    async def run_telemetry(self) -> None:
+        """Keep the telemetry snapshot current until cancelled."""
+        ...
+
+    async def wait_ready(self, timeout_s: float) -> None: ...
+    async def arm(self) -> None: ...
+    async def takeoff(self, altitude_m: float) -> None: ...
+    async def start_offboard(self, first: Setpoint) -> None: ...
+    async def send_setpoint(self, setpoint: Setpoint) -> bool:
+        """Send one setpoint; False (and nothing sent) once a pilot has taken over."""
+        ...
+
+    async def stop_offboard(self) -> None: ...
+    async def land(self) -> None: ...
+    async def hold(self) -> None: ...
+    async def disarm(self) -> None: ...
+    async def close(self) -> None: ...
+
+    def telemetry(self) -> Telemetry | None:
+        """The latest complete snapshot, or None before one has arrived."""
+        ...
+
+    def last_message_s(self) -> float | None:
+        """When anything was last heard from the autopilot."""
+        ...
+
+    @property
+    def released(self) -> bool:
+        """A pilot or ground station took the vehicle out of offboard: never command again."""
+        ...

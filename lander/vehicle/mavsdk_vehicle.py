@@ -1,0 +1,335 @@
+"""The MAVSDK 4 adapter (``mavsdk.asyncio``): the only module that imports mavsdk.
+
+It flies PX4 and ArduPilot alike.  What differs, handled here: ArduPilot streams nothing until
+rates are requested (so every stream's rate is set at connect); MAVSDK's offboard is ArduPilot's
+GUIDED; ``offboard.stop()`` leaves PX4 in HOLD but ArduPilot in BRAKE (both count as ours, not a
+takeover); ArduPilot's estimator takes ~40 s after boot (``wait_ready`` waits for it).  A setpoint
+with NaN never leaves (:func:`lander.control.safety.bounded_setpoint`), and once the flight mode
+leaves offboard without our asking, nothing is sent again in this run: the pilot always wins.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+from collections.abc import AsyncIterator, Callable
+from typing import Any, TypeVar
+
+import structlog
+from mavsdk.asyncio import ComponentType, Configuration, Mavsdk, MavsdkConnectionError, System
+from mavsdk.asyncio.plugins.action import ActionAsync, ActionError
+from mavsdk.asyncio.plugins.offboard import OffboardAsync, OffboardError, VelocityNedYaw
+from mavsdk.asyncio.plugins.telemetry import FlightMode as MavFlightMode
+from mavsdk.asyncio.plugins.telemetry import LandedState as MavLandedState
+from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+from mavsdk.logging import LogLevel, log_subscribe
+
+from lander.clock import Clock
+from lander.config import ConnectionConfig, ControllerConfig
+from lander.control.safety import bounded_setpoint
+from lander.frames import Attitude
+from lander.telemetry import FlightMode, LandedState, Setpoint, Telemetry
+from lander.vehicle.base import VehicleError, VehicleFailure
+
+log = structlog.get_logger("lander.vehicle")
+
+T = TypeVar("T")
+
+_FLIGHT_MODES: dict[Any, FlightMode] = {
+    MavFlightMode.OFFBOARD: FlightMode.OFFBOARD,
+    MavFlightMode.HOLD: FlightMode.HOLD,
+    MavFlightMode.TAKEOFF: FlightMode.TAKEOFF,
+    MavFlightMode.LAND: FlightMode.LAND,
+    MavFlightMode.RETURN_TO_LAUNCH: FlightMode.RETURN,
+    MavFlightMode.MANUAL: FlightMode.MANUAL,
+    MavFlightMode.POSCTL: FlightMode.POSCTL,
+    MavFlightMode.ALTCTL: FlightMode.ALTCTL,
+}
+_LANDED: dict[Any, LandedState] = {
+    MavLandedState.ON_GROUND: LandedState.ON_GROUND,
+    MavLandedState.IN_AIR: LandedState.IN_AIR,
+    MavLandedState.TAKING_OFF: LandedState.TAKING_OFF,
+    MavLandedState.LANDING: LandedState.LANDING,
+}
+_COMMAND_TIMEOUT_S = 10.0
+
+
+_mavsdk_log = structlog.get_logger("mavsdk")
+
+
+def _route_mavsdk_log(level: LogLevel, message: str, file: str | None, line: int) -> bool:
+    # MAVSDK's own lines go through our logging (debug chatter dropped), not raw to stdout.
+    if level >= LogLevel.WARN:
+        _mavsdk_log.warning(message)
+    elif level == LogLevel.INFO:
+        _mavsdk_log.debug(message)
+    return True
+
+
+def _vehicle_error(failure: VehicleFailure, what: str, exc: BaseException) -> VehicleError:
+    result = getattr(exc, "result", None)
+    detail = getattr(result, "name", None) or str(exc) or type(exc).__name__
+    return VehicleError(failure, f"{what}: {detail}")
+
+
+class MavsdkVehicle:
+    """:class:`lander.vehicle.base.Vehicle` over MAVSDK's offboard, action and telemetry plugins."""
+
+    def __init__(self, connection: ConnectionConfig, limits: ControllerConfig, clock: Clock) -> None:
+        self._connection = connection
+        self._limits = limits
+        self._clock = clock
+        self._mavsdk: Mavsdk | None = None
+        self._system: System | None = None
+        self._action: ActionAsync | None = None
+        self._offboard: OffboardAsync | None = None
+        self._telemetry: TelemetryAsync | None = None
+        self._position: tuple[float, float, float] | None = None
+        self._velocity: tuple[float, float, float] | None = None
+        self._position_s: float | None = None
+        self._attitude = Attitude(math.nan, math.nan, math.nan)
+        self._armed = False
+        self._landed = LandedState.UNKNOWN
+        self._mode = FlightMode.OTHER
+        self._battery_fraction = 1.0
+        self._armable = False
+        self._position_ok = False
+        self._last_message_s: float | None = None
+        self._offboard_active = False
+        self._expected_modes: set[FlightMode] = set()
+        self._released = False
+        self.on_release: Callable[[FlightMode], None] | None = None
+        self.setpoints_sent = 0
+
+    # ------------------------------------------------------------------ connection
+    async def connect(self, timeout_s: float) -> None:
+        log_subscribe(_route_mavsdk_log)
+        config = Configuration.create_with_component_type(ComponentType.COMPANION_COMPUTER)
+        self._mavsdk = Mavsdk(config)
+        url = self._connection.url
+        try:
+            await self._mavsdk.add_any_connection(url)
+        except MavsdkConnectionError as exc:
+            raise VehicleError(VehicleFailure.CONNECT, f"cannot open {url}: {exc}") from exc
+        system = await self._mavsdk.first_autopilot(timeout_s=timeout_s)
+        if system is None:
+            raise VehicleError(
+                VehicleFailure.CONNECT, f"no autopilot answered on {url} within {timeout_s:.0f} s"
+            )
+        self._system = system
+        self._action = ActionAsync(system)
+        self._offboard = OffboardAsync(system)
+        self._telemetry = TelemetryAsync(system)
+        log.info("autopilot connected", url=url, autopilot=str(await system.autopilot_type()))
+        await self._request_rates()
+
+    async def _request_rates(self) -> None:
+        # ArduPilot sends no telemetry until asked; PX4 accepts the same requests.
+        tel = self._telemetry
+        assert tel is not None
+        rate = self._connection.telemetry_rate_hz
+        requests = {
+            "position_velocity_ned": tel.set_rate_position_velocity_ned(rate),
+            "attitude_euler": tel.set_rate_attitude_euler(rate),
+            "position": tel.set_rate_position(min(rate, 10.0)),
+            "landed_state": tel.set_rate_landed_state(5.0),
+            "in_air": tel.set_rate_in_air(5.0),
+            "battery": tel.set_rate_battery(1.0),
+        }
+        for name, request in requests.items():
+            try:
+                await asyncio.wait_for(request, 3.0)
+            except (TimeoutError, Exception) as exc:  # a refused rate is not fatal
+                log.warning("telemetry rate not set", stream=name, error=str(exc) or type(exc).__name__)
+
+    async def close(self) -> None:
+        if self._mavsdk is not None:
+            self._mavsdk.destroy()
+            self._mavsdk = None
+
+    # ------------------------------------------------------------------ telemetry
+    async def run_telemetry(self) -> None:
+        tel = self._telemetry
+        assert tel is not None
+        async with asyncio.TaskGroup() as group:
+            group.create_task(self._follow(tel.subscribe_position_velocity_ned(), self._on_position))
+            group.create_task(self._follow(tel.subscribe_attitude_euler(), self._on_attitude))
+            group.create_task(self._follow(tel.subscribe_armed(), self._on_armed))
+            group.create_task(self._follow(tel.subscribe_landed_state(), self._on_landed))
+            group.create_task(self._follow(tel.subscribe_flight_mode(), self._on_mode))
+            group.create_task(self._follow(tel.subscribe_battery(), self._on_battery))
+            group.create_task(self._follow(tel.subscribe_health(), self._on_health))
+
+    async def _follow(self, stream: AsyncIterator[T], handler: Callable[[T], None]) -> None:
+        async for item in stream:
+            self._last_message_s = self._clock.now_s()
+            handler(item)
+
+    def _on_position(self, pv: Any) -> None:
+        p, v = pv.position, pv.velocity
+        self._position = (float(p.north_m), float(p.east_m), float(p.down_m))
+        self._velocity = (float(v.north_m_s), float(v.east_m_s), float(v.down_m_s))
+        self._position_s = self._clock.now_s()
+
+    def _on_attitude(self, e: Any) -> None:
+        self._attitude = Attitude(
+            math.radians(e.roll_deg), math.radians(e.pitch_deg), math.radians(e.yaw_deg)
+        )
+
+    def _on_armed(self, armed: bool) -> None:
+        self._armed = bool(armed)
+
+    def _on_landed(self, state: Any) -> None:
+        self._landed = _LANDED.get(state, LandedState.UNKNOWN)
+
+    def _on_battery(self, battery: Any) -> None:
+        pct = float(battery.remaining_percent)
+        if math.isfinite(pct):
+            self._battery_fraction = pct / 100.0 if pct > 1.0 else pct
+
+    def _on_health(self, health: Any) -> None:
+        self._armable = bool(health.is_armable)
+        self._position_ok = bool(health.is_local_position_ok)
+
+    def _on_mode(self, mode: Any) -> None:
+        new = _FLIGHT_MODES.get(mode, FlightMode.OTHER)
+        if new is self._mode:
+            return
+        self._mode = new
+        log.info("flight mode", mode=new.value)
+        if self._offboard_active and new is not FlightMode.OFFBOARD and new not in self._expected_modes:
+            # A pilot or ground station took over: stop at once and for good.
+            self._released = True
+            self._offboard_active = False
+            log.warning(
+                "offboard left without our request: a pilot took over; commanding stops", mode=new.value
+            )
+            if self.on_release is not None:
+                self.on_release(new)
+
+    def telemetry(self) -> Telemetry | None:
+        if self._position is None or self._velocity is None or self._position_s is None:
+            return None
+        return Telemetry(
+            time_s=self._position_s,
+            position_ned_m=self._position,
+            velocity_ned_mps=self._velocity,
+            attitude=self._attitude,
+            armed=self._armed,
+            landed_state=self._landed,
+            flight_mode=self._mode,
+            battery_fraction=self._battery_fraction,
+        )
+
+    def last_message_s(self) -> float | None:
+        return self._last_message_s
+
+    @property
+    def released(self) -> bool:
+        return self._released
+
+    # ------------------------------------------------------------------ actions
+    async def wait_ready(self, timeout_s: float) -> None:
+        deadline = self._clock.now_s() + timeout_s
+        while not (self._armable and self._position_ok and self._position is not None):
+            if self._clock.now_s() > deadline:
+                missing = [
+                    name
+                    for name, ok in (
+                        ("armable", self._armable),
+                        ("local position", self._position_ok),
+                        ("position telemetry", self._position is not None),
+                    )
+                    if not ok
+                ]
+                raise VehicleError(
+                    VehicleFailure.NOT_READY,
+                    f"vehicle not ready after {timeout_s:.0f} s (missing: {', '.join(missing)})",
+                )
+            await asyncio.sleep(0.1)
+
+    async def _call(self, failure: VehicleFailure, what: str, call: Any) -> None:
+        try:
+            await asyncio.wait_for(call, _COMMAND_TIMEOUT_S)
+        except TimeoutError as exc:
+            raise VehicleError(failure, f"{what}: no answer within {_COMMAND_TIMEOUT_S:.0f} s") from exc
+        except (ActionError, OffboardError) as exc:
+            raise _vehicle_error(failure, what, exc) from exc
+
+    async def arm(self) -> None:
+        assert self._action is not None
+        await self._call(VehicleFailure.ARMING_REFUSED, "arming refused", self._action.arm())
+
+    async def takeoff(self, altitude_m: float) -> None:
+        assert self._action is not None
+        try:
+            await asyncio.wait_for(self._action.set_takeoff_altitude(float(altitude_m)), 3.0)
+        except (TimeoutError, ActionError) as exc:
+            log.warning("takeoff altitude not set; the autopilot's own is used", error=str(exc))
+        self._expected_modes |= {FlightMode.TAKEOFF, FlightMode.HOLD}
+        await self._call(VehicleFailure.TAKEOFF_FAILED, "takeoff refused", self._action.takeoff())
+
+    async def start_offboard(self, first: Setpoint) -> None:
+        assert self._offboard is not None
+        if self._released:
+            raise VehicleError(VehicleFailure.OFFBOARD_REFUSED, "a pilot has taken over: offboard stays off")
+        # PX4 answers NO_SETPOINT_SET unless a setpoint is already streaming.
+        for _ in range(3):
+            await self._send(first)
+            await asyncio.sleep(0.05)
+        await self._call(VehicleFailure.OFFBOARD_REFUSED, "offboard refused", self._offboard.start())
+        self._offboard_active = True
+        self._expected_modes = set()
+
+    async def _send(self, setpoint: Setpoint) -> bool:
+        assert self._offboard is not None
+        safe = bounded_setpoint(setpoint, self._limits)
+        if safe is None:
+            log.error("non-finite setpoint withheld", setpoint=str(setpoint))
+            safe = Setpoint((0.0, 0.0, 0.0), 0.0 if not math.isfinite(setpoint.yaw_deg) else setpoint.yaw_deg)
+        vn, ve, vd = safe.velocity_ned_mps
+        try:
+            # Setting a setpoint only queues a MAVLink message in MAVSDK (no round trip), so it is
+            # called directly: an executor hop per setpoint added ~1 ms of frame-to-setpoint latency.
+            self._offboard._plugin.set_velocity_ned(VelocityNedYaw(vn, ve, vd, safe.yaw_deg))
+        except OffboardError as exc:
+            log.warning("setpoint not sent", error=str(exc))
+            return False
+        self.setpoints_sent += 1
+        return True
+
+    async def send_setpoint(self, setpoint: Setpoint) -> bool:
+        if self._released:
+            return False
+        return await self._send(setpoint)
+
+    async def _leave_offboard(self, expected: set[FlightMode]) -> None:
+        self._expected_modes |= expected
+        self._offboard_active = False
+
+    async def stop_offboard(self) -> None:
+        assert self._offboard is not None
+        if self._released:
+            return
+        # PX4 goes to HOLD, ArduPilot to BRAKE (OTHER to us): both are ours.
+        await self._leave_offboard({FlightMode.HOLD, FlightMode.OTHER})
+        await self._call(VehicleFailure.COMMAND_FAILED, "offboard stop failed", self._offboard.stop())
+
+    async def land(self) -> None:
+        assert self._action is not None
+        if self._released:
+            return
+        await self._leave_offboard({FlightMode.LAND, FlightMode.HOLD, FlightMode.OTHER})
+        await self._call(VehicleFailure.COMMAND_FAILED, "land refused", self._action.land())
+
+    async def hold(self) -> None:
+        assert self._action is not None
+        if self._released:
+            return
+        await self._leave_offboard({FlightMode.HOLD, FlightMode.OTHER})
+        await self._call(VehicleFailure.COMMAND_FAILED, "hold refused", self._action.hold())
+
+    async def disarm(self) -> None:
+        assert self._action is not None
+        await self._leave_offboard({FlightMode.HOLD, FlightMode.OTHER, FlightMode.LAND})
+        await self._call(VehicleFailure.COMMAND_FAILED, "disarm refused", self._action.disarm())
