@@ -3,7 +3,7 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-dev
-MISSION ?= missions/thesis_moving_1mps.yaml
+MISSION ?= missions/sim-moving-1ms.yaml
 
 .PHONY: fly test lint typecheck bench campaign clean install
 
@@ -18,7 +18,7 @@ $(STAMP): pyproject.toml | $(BIN)/python
 install: $(STAMP)
 
 fly: $(STAMP)
-	$(BIN)/lander sim --config $(MISSION)
+	$(BIN)/lander fly --config $(MISSION)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

@@ -54,14 +54,21 @@ class SimCameraSource:
         self._next_s: float | None = None
         self._sequence = 0
         self._last_image: NDArray[np.uint8] | None = None
+        self._freeze_until_s: float | None = None
         self._pending: deque[tuple[float, float, NDArray[np.uint8]]] = deque()
 
     def open(self) -> None:
         self._next_s = self._clock.now_s()
 
+    def inject_freeze(self, for_s: float) -> None:
+        """From now on, repeat the last image for ``for_s`` seconds of sim time."""
+        self._freeze_until_s = self._sim_time_s() + for_s
+
     def _frozen(self) -> bool:
         f = self._sim.faults
         t = self._sim_time_s()
+        if self._freeze_until_s is not None and t < self._freeze_until_s:
+            return True
         return (
             f.camera_freeze_at_s is not None
             and f.camera_freeze_at_s <= t < f.camera_freeze_at_s + f.camera_freeze_for_s

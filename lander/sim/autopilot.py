@@ -108,6 +108,7 @@ class FakePx4:
         self.events: list[AutopilotEvent] = []
         self.mode_changes: list[tuple[float, Px4Mode, str]] = []
         self._pilot_done = False
+        self._link_down_until_s: float | None = None
         if not q.on_ground:
             q.armed = True  # a scenario that starts airborne starts armed, holding
         self.telemetry_state: Telemetry = self.world.telemetry(0.0)
@@ -290,6 +291,19 @@ class FakePx4:
 
     def link_down(self) -> bool:
         f = self.sim.faults
+        if self._link_down_until_s is not None and self.time_s < self._link_down_until_s:
+            return True
         return f.link_drop_at_s is not None and (
             f.link_drop_at_s <= self.time_s < f.link_drop_at_s + f.link_drop_for_s
         )
+
+    # ------------------------------------------------------------------ fault hooks (tests, demos)
+    def inject_pilot_takeover(self) -> None:
+        """A pilot flips the mode switch to position mode now."""
+        self._pilot_done = True
+        self._set_mode(Px4Mode.POSCTL, "pilot took over")
+
+    def inject_link_drop(self, for_s: float) -> None:
+        """The radio goes silent both ways for ``for_s`` seconds from now."""
+        self._link_down_until_s = self.time_s + for_s
+        self._log(f"link down for {for_s:.1f} s")

@@ -83,6 +83,7 @@ class _Sink:
 @dataclass
 class WireStats:
     received: dict[str, int] = field(default_factory=dict)
+    mode_announced: list[tuple[float, str]] = field(default_factory=list)  # first HEARTBEAT of each mode
     setpoint_times_s: list[float] = field(default_factory=list)
     mode_requests: list[tuple[float, str, str]] = field(default_factory=list)  # (time, mode, result)
 
@@ -313,6 +314,9 @@ class FakeVehicle(asyncio.DatagramProtocol):
             if px4.armed:
                 base |= mavlink.MAV_MODE_FLAG_SAFETY_ARMED
             status = mavlink.MAV_STATE_ACTIVE if px4.armed else mavlink.MAV_STATE_STANDBY
+            announced = self.stats.mode_announced
+            if (not announced or announced[-1][1] != px4.mode.name) and not px4.link_down():
+                announced.append((px4.time_s, px4.mode.name))
             mav.heartbeat_send(
                 mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_PX4, base, px4.mode.custom_mode, status
             )

@@ -1,0 +1,159 @@
+"""Whole flights, end to end, through the real MAVSDK library against the built-in fake PX4.
+
+These run in real time (a landing takes 15-25 s).  They assert outcomes and transitions — what
+the vehicle did and what lander commanded — never how long anything took.
+"""
+
+from __future__ import annotations
+
+import asyncio
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pytest
+from mcap.reader import make_reader
+
+from lander.app import ExitCode, Flight, FlightSummary
+from lander.config import MissionConfig, load_mission
+from lander.fsm import Phase
+from lander.record.mcap_recorder import McapRecorder
+
+MISSIONS = Path(__file__).resolve().parents[1] / "missions"
+_FLIGHT_TIMEOUT_S = 150.0
+
+Hook = Callable[[Flight], None]
+
+
+def _mission(name: str, **fsm: Any) -> MissionConfig:
+    m = load_mission(MISSIONS / name)
+    if fsm:
+        m = m.model_copy(update={"fsm": m.fsm.model_copy(update=fsm)})
+    return m
+
+
+async def _fly(flight: Flight, when: Phase | None = None, hook: Hook | None = None) -> FlightSummary:
+    async def watch() -> None:
+        while True:
+            p = flight.pipeline
+            if p is not None and p.fsm.phase is when and hook is not None:
+                with flight.fake.lock:
+                    hook(flight)
+                return
+            await asyncio.sleep(0.01)
+
+    watcher = asyncio.create_task(watch()) if when is not None else None
+    try:
+        return await asyncio.wait_for(flight.run(), _FLIGHT_TIMEOUT_S)
+    finally:
+        if watcher is not None:
+            watcher.cancel()
+
+
+def _phases(summary: FlightSummary) -> list[str]:
+    return [t["to"] for t in summary.transitions]
+
+
+def _offboard_requests(flight: Flight) -> list[float]:
+    return [t for t, mode, _ in flight.fake.stats.mode_requests if mode == "OFFBOARD"]
+
+
+def test_lands_on_a_stationary_pad_and_records_every_tick(tmp_path: Path) -> None:
+    mission = _mission("sim-stationary.yaml")
+    path = tmp_path / "flight.mcap"
+    recorder = McapRecorder.open(path, mission)
+    recorder.start()
+    flight = Flight(mission, recorder=recorder, record_path=str(path))
+
+    async def go() -> FlightSummary:
+        try:
+            return await _fly(flight)
+        finally:
+            await recorder.close()
+
+    summary = asyncio.run(go())
+    assert summary.outcome == "landed", summary.lines()
+    assert summary.exit_code == ExitCode.LANDED
+    assert summary.touchdown_error_m is not None and summary.touchdown_error_m <= 0.20
+    phases = _phases(summary)
+    for phase in ("goto_search", "track", "descend", "commit", "touchdown", "disarm", "done"):
+        assert phase in phases
+    assert not flight.fake.px4.armed  # disarmed on the pad
+    # the vehicle never fell out of offboard for lack of setpoints
+    assert not any("setpoints lost" in e.text for e in flight.fake.px4.events)
+    # every tick of the pipeline is in the file, in order
+    with path.open("rb") as f:
+        reader = make_reader(f)
+        ticks = [m for _, ch, m in reader.iter_messages(topics=["/tick"])]
+    assert len(ticks) == summary.ticks == flight._ticks
+
+
+def test_lands_on_a_pad_moving_at_one_metre_per_second() -> None:
+    flight = Flight(_mission("sim-moving-1ms.yaml"))
+    summary = asyncio.run(_fly(flight))
+    assert summary.outcome == "landed", summary.lines()
+    assert summary.exit_code == 0
+    assert "commit" in _phases(summary)
+    assert summary.touchdown_error_m is not None and summary.touchdown_error_m <= 0.20
+
+
+def test_pilot_takeover_mid_descent_stops_commanding_for_good() -> None:
+    mission = _mission("sim-stationary.yaml")
+    flight = Flight(mission)
+    summary = asyncio.run(_fly(flight, Phase.DESCEND, lambda f: f.fake.px4.inject_pilot_takeover()))
+    assert summary.outcome == "released", summary.lines()
+    assert summary.exit_code == ExitCode.PILOT
+    assert _phases(summary)[-1] == "released"
+    stats = flight.fake.stats
+    announced = next(t for t, mode in stats.mode_announced if mode == "POSCTL")
+    period = 1.0 / mission.connection.setpoint_rate_hz
+    # After the heartbeat that showed the pilot's mode reached lander, at most one control period
+    # (plus loopback delivery) of setpoints still arrives, then none.
+    late = [t for t in stats.setpoint_times_s if t > announced + period + 0.05]
+    assert late == []
+    # and lander never asked for offboard again
+    assert all(t < announced for t in _offboard_requests(flight))
+    assert flight.fake.px4.mode.name == "POSCTL"
+
+
+def test_link_loss_is_a_safe_stop_with_a_non_zero_exit() -> None:
+    mission = _mission("sim-stationary.yaml")
+    flight = Flight(mission)
+    summary = asyncio.run(_fly(flight, Phase.DESCEND, lambda f: f.fake.px4.inject_link_drop(3.0)))
+    assert summary.outcome == "link_lost", summary.lines()
+    assert summary.exit_code == ExitCode.LINK_LOST
+    px4 = flight.fake.px4
+    # the autopilot's own failsafe held the vehicle, and it ends landing (ours or its own)
+    assert any("setpoints lost" in e.text for e in px4.events)
+    assert px4.mode.name in ("LAND", "READY", "HOLD")
+    lost_at = next(e.time_s for e in px4.events if "setpoints lost" in e.text)
+    assert all(t < lost_at for t in _offboard_requests(flight))  # never took offboard back
+
+
+def test_camera_freeze_holds_then_searches_again() -> None:
+    mission = _mission("sim-stationary.yaml", lost_timeout_s=1.0)
+    flight = Flight(mission)
+
+    def freeze(f: Flight) -> None:
+        f.capture._source.inject_freeze(4.0)  # type: ignore[union-attr]
+
+    summary = asyncio.run(_fly(flight, Phase.DESCEND, freeze))
+    phases = _phases(summary)
+    assert flight.capture is not None and flight.capture.frames_rejected.get("frozen", 0) > 0
+    first_descend = phases.index("descend")
+    after = phases[first_descend:]
+    assert "lost" in after  # stopped descending on stale detections
+    assert "reacquire" in after or "abort" in after  # then climbed to search again, or gave up
+    assert summary.outcome in ("landed", "aborted"), summary.lines()
+
+
+@pytest.mark.parametrize("url", ["udpin://127.0.0.1:9"])
+def test_no_autopilot_is_a_clear_vehicle_error(url: str) -> None:
+    mission = MissionConfig()
+    mission = mission.model_copy(
+        update={"connection": mission.connection.model_copy(update={"url": url, "ready_timeout_s": 2.0})}
+    )
+    summary = asyncio.run(Flight(mission).run())
+    assert summary.outcome == "vehicle_error"
+    assert summary.exit_code == ExitCode.VEHICLE
+    assert "no autopilot" in summary.message
