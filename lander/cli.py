@@ -119,7 +119,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
             bar = "#" * int(30 * done / total)
             print(f"\r[{bar:<30}] {done}/{total}", end="" if done < total else "\n", file=sys.stderr)
 
-    results = run_seeds(mission, seeds, jobs=args.jobs, progress=progress)
+    results = run_seeds(mission, seeds, jobs=args.jobs, progress=progress, record_dir=args.record)
     summary = summarize(results)
     if args.json:
         print(json.dumps({"runs": [r.as_json() for r in results], "summary": summary}))
@@ -217,6 +217,54 @@ def cmd_sim_vehicle(args: argparse.Namespace) -> int:
     return asyncio.run(run())
 
 
+def cmd_replay(args: argparse.Namespace) -> int:
+    from lander.record.reader import LogError, read_log
+    from lander.record.replay import replay
+
+    try:
+        log = read_log(args.log)
+        mission = _load(args.config) if args.config else None
+        report = replay(log, mission, source=args.source)
+    except LogError as exc:
+        _err(str(exc))
+        return EXIT_BAD_INPUT
+    if log.truncated:
+        _err(f"{args.log} is truncated ({log.truncated}); replayed the {report.ticks} ticks it holds")
+    if args.json:
+        print(json.dumps(report.as_json()))
+        return 0
+    print(f"replayed {report.ticks} ticks from {report.source} at {report.replay_speed_x:.1f}x real time")
+    if report.source == "frames":
+        print(f"  {report.frames_reprocessed} frames re-detected, {report.frames_missing} without an image")
+    if report.diverged_ticks == 0:
+        print("  no divergence: every setpoint, phase and transition is as recorded")
+    else:
+        print(
+            f"  {report.diverged_ticks} ticks diverge, first at {report.first_divergence_s:.3f} s "
+            f"({report.first_divergence}); largest setpoint difference {report.max_setpoint_diff_mps:.4f} m/s"
+        )
+    return 0
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from lander.record.plots import write_plots
+    from lander.record.reader import LogError, read_log
+
+    try:
+        log = read_log(args.log)
+    except LogError as exc:
+        _err(str(exc))
+        return EXIT_BAD_INPUT
+    try:
+        written = write_plots(log, Path(args.out))
+    except OSError as exc:
+        _err(f"cannot write plots to {args.out}: {exc.strerror or exc}")
+        return EXIT_BAD_INPUT
+    for path in written:
+        print(f"wrote {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="lander", description="Vision-based landing on a moving ground robot."
@@ -246,7 +294,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", type=int, default=1)
     p.add_argument("--jobs", type=int, default=1, help="parallel processes")
     p.add_argument("--json", action="store_true")
+    p.add_argument("--record", metavar="DIR", help="record each seed's run to DIR/<mission>-seed<N>.mcap")
     p.set_defaults(func=cmd_sim)
+
+    p = sub.add_parser("replay", help="replay a flight log through the pipeline and report divergence")
+    p.add_argument("log")
+    p.add_argument("--config", help="replay with this mission config instead of the recorded one")
+    p.add_argument("--from", dest="source", choices=["detections", "frames"], default="detections")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser("plot", help="write the thesis-style figures of a flight log as PNGs")
+    p.add_argument("log")
+    p.add_argument("--out", required=True)
+    p.set_defaults(func=cmd_plot)
 
     p = sub.add_parser("fly", help="fly the mission (the built-in fake vehicle when it has a `sim:` section)")
     p.add_argument("--config", required=True)

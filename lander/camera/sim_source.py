@@ -18,8 +18,8 @@ from lander.camera.base import Frame
 from lander.clock import Clock
 from lander.config import MissionConfig
 from lander.perception.frame import Perception
-from lander.sim.camera import PadRenderer
-from lander.sim.lockstep import CameraView, render_view
+from lander.sim.camera import CameraView, PadRenderer
+from lander.sim.lockstep import render_view
 
 _ROOF_SIZE_M = (0.7, 0.9)
 

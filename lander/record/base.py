@@ -9,7 +9,7 @@ from lander.camera.base import Frame
 from lander.frames import Attitude
 from lander.perception.frame import FrameResult
 from lander.pipeline import TickInputs, TickOutput
-from lander.sim.lockstep import CameraView
+from lander.sim.camera import CameraView
 from lander.telemetry import Setpoint, Telemetry
 
 

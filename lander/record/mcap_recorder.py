@@ -38,12 +38,12 @@ from lander.record.codec import (
     transition_to_json,
 )
 from lander.record.schemas import FORMAT_VERSION, TOPICS, schema_bytes
-from lander.sim.lockstep import CameraView
+from lander.sim.camera import CameraView
 from lander.telemetry import Setpoint, Telemetry
 
 log = structlog.get_logger("lander.record")
 
-_FLUSH_EVERY_S = 1.0
+_FLUSH_EVERY_S = 0.5  # a SIGKILL loses at most this much (plus one write)
 _FRAME_QUEUE = 64
 _LOG_LEVELS = {"debug": 1, "info": 2, "warning": 3, "error": 4}
 
@@ -88,8 +88,11 @@ def _vec(v: Any) -> dict[str, float]:
 class McapRecorder:
     """:class:`lander.record.base.Recorder` writing one MCAP file."""
 
-    def __init__(self, path: Path, writer: Writer, stream: Any, mission: MissionConfig) -> None:
+    def __init__(
+        self, path: Path, writer: Writer, stream: Any, mission: MissionConfig, drop_frames: bool = True
+    ) -> None:
         self.path = path
+        self._drop_frames = drop_frames
         self._writer = writer
         self._stream = stream
         self._mission = mission
@@ -110,16 +113,37 @@ class McapRecorder:
         self._tick_seq = 0
 
     @classmethod
-    def open(cls, path: str | Path, mission: MissionConfig, source_file: str | None = None) -> McapRecorder:
+    def open(
+        cls,
+        path: str | Path,
+        mission: MissionConfig,
+        source_file: str | None = None,
+        drop_frames: bool = True,
+    ) -> McapRecorder:
+        """A recorder on a new file.  ``drop_frames=False`` (lockstep: no real time to keep) makes
+        the caller wait for the disk instead of dropping frames."""
         p = Path(path)
         try:
             p.parent.mkdir(parents=True, exist_ok=True)
             stream = p.open("wb")
         except OSError as exc:
             raise RecorderError(f"cannot record to {p}: {exc.strerror or exc}") from exc
+        return cls.open_stream(stream, p, mission, source_file, drop_frames)
+
+    @classmethod
+    def open_stream(
+        cls,
+        stream: Any,
+        path: Path,
+        mission: MissionConfig,
+        source_file: str | None = None,
+        drop_frames: bool = True,
+    ) -> McapRecorder:
+        """A recorder on an open binary stream (``path`` names it in messages)."""
+        p = path
         writer = Writer(stream, compression=CompressionType.ZSTD, chunk_size=1024 * 1024)
         writer.start(profile="", library=f"lander {__version__}")
-        rec = cls(p, writer, stream, mission)
+        rec = cls(p, writer, stream, mission, drop_frames)
         for topic, schema in TOPICS.items():
             schema_id = writer.register_schema(schema, "jsonschema", schema_bytes(schema))
             rec._channels[topic] = writer.register_channel(topic, "json", schema_id)
@@ -212,7 +236,7 @@ class McapRecorder:
         self._records.put(("frame", frame.sequence, frame.capture_time_s, frame.received_s, attitude, result))
         if with_image:
             try:
-                self._frames.put_nowait(("image", frame, result))
+                self._frames.put(("image", frame, result), block=not self._drop_frames)
             except queue.Full:
                 self.frames_dropped += 1
                 if self.frames_dropped in (1, 10, 100) or self.frames_dropped % 1000 == 0:
@@ -277,6 +301,8 @@ class McapRecorder:
             self._write(item)
         except OSError as exc:
             self._fail(f"disk write failed: {exc.strerror or exc}")
+        except Exception as exc:  # a bug here must stop the recording, never the flight
+            self._fail(f"recorder error: {exc!r}")
 
     def _add(self, topic: str, log_s: float, publish_s: float, body: dict[str, Any]) -> None:
         data = json.dumps(body, separators=(",", ":"), allow_nan=True).encode()

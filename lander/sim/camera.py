@@ -36,6 +36,18 @@ def rot_ned_pad(heading_rad: float) -> Mat:
 
 
 @dataclass(frozen=True, slots=True)
+class CameraView:
+    """The true state a camera frame is rendered from (copies: safe to hand to another thread)."""
+
+    position_ned_m: Vec
+    rot_ned_frd: NDArray[np.float64]
+    velocity_ned_mps: Vec
+    pad_ned_m: Vec
+    pad_heading_rad: float
+    robot_velocity_ne_mps: Vec
+
+
+@dataclass(frozen=True, slots=True)
 class CameraPose:
     position_ned_m: Vec
     rot_ned_cam: Mat

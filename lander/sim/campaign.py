@@ -12,12 +12,25 @@ from lander.config import MissionConfig
 from lander.sim.lockstep import RunResult, run_landing
 
 
-def _one(args: tuple[MissionConfig, int]) -> RunResult:
+def _one(args: tuple[MissionConfig, int, str | None]) -> RunResult:
     import cv2
 
     cv2.setNumThreads(1)  # one core per run: runs are the parallel unit
-    mission, seed = args
-    return run_landing(mission, seed)
+    mission, seed, record_dir = args
+    if record_dir is None:
+        return run_landing(mission, seed)
+    from pathlib import Path
+
+    from lander.record.mcap_recorder import McapRecorder
+
+    recorder = McapRecorder.open(
+        Path(record_dir) / f"{mission.name}-seed{seed}.mcap", mission, drop_frames=False
+    )
+    recorder.start()
+    try:
+        return run_landing(mission, seed, recorder=recorder)
+    finally:
+        recorder.close_sync()
 
 
 def run_seeds(
@@ -25,16 +38,17 @@ def run_seeds(
     seeds: list[int],
     jobs: int = 1,
     progress: Callable[[int, int], None] | None = None,
+    record_dir: str | None = None,
 ) -> list[RunResult]:
     results: list[RunResult] = []
     if jobs <= 1:
         for i, seed in enumerate(seeds):
-            results.append(_one((mission, seed)))
+            results.append(_one((mission, seed, record_dir)))
             if progress:
                 progress(i + 1, len(seeds))
         return results
     with ProcessPoolExecutor(max_workers=jobs) as pool:
-        for i, r in enumerate(pool.map(_one, [(mission, s) for s in seeds])):
+        for i, r in enumerate(pool.map(_one, [(mission, s, record_dir) for s in seeds])):
             results.append(r)
             if progress:
                 progress(i + 1, len(seeds))

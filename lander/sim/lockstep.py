@@ -15,12 +15,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from lander.camera.base import Frame
 from lander.config import MissionConfig, SimConfig
 from lander.frames import Attitude
 from lander.fsm import TERMINAL, Phase, Transition
 from lander.perception.frame import FrameResult, Perception, TrackingPerception
 from lander.pipeline import LandingPipeline, TickInputs, TickOutput
-from lander.sim.camera import PadRenderer
+from lander.record.base import Recorder, TickTimings
+from lander.sim.camera import CameraView, PadRenderer
 from lander.sim.quadrotor import Quadrotor, QuadState
 from lander.sim.robot import GroundRobot
 from lander.telemetry import Command, FlightMode, LandedState, Telemetry
@@ -199,16 +201,6 @@ class World:
         return render_view(self.renderer, self.sim, self.camera_view(), self.rng)
 
 
-@dataclass(frozen=True, slots=True)
-class CameraView:
-    position_ned_m: Vec
-    rot_ned_frd: NDArray[np.float64]
-    velocity_ned_mps: Vec
-    pad_ned_m: Vec
-    pad_heading_rad: float
-    robot_velocity_ne_mps: Vec
-
-
 def render_view(
     renderer: PadRenderer, sim: SimConfig, view: CameraView, rng: np.random.Generator
 ) -> NDArray[np.uint8]:
@@ -233,9 +225,16 @@ TickHook = Callable[[TickInputs, TickOutput, World], None]
 
 
 def run_landing(
-    mission: MissionConfig, seed: int | None = None, on_tick: TickHook | None = None
+    mission: MissionConfig,
+    seed: int | None = None,
+    on_tick: TickHook | None = None,
+    recorder: Recorder | None = None,
 ) -> RunResult:
-    """Fly one landing in lockstep and judge it.  Deterministic for a given mission and seed."""
+    """Fly one landing in lockstep and judge it.  Deterministic for a given mission and seed.
+
+    With a ``recorder``, every frame, tick, telemetry sample and the truth go to it, stamped
+    with simulated time (the recorder is told the run started at 0 s).
+    """
     if mission.sim is None:
         raise ValueError("the mission has no `sim:` section")
     sim = mission.sim
@@ -250,7 +249,7 @@ def run_landing(
     telemetry_period = 1.0 / sim.telemetry.rate_hz
     latency = sim.camera.latency_s + sim.faults.extra_latency_s
     faults = sim.faults
-    pending: deque[tuple[float, FrameResult]] = deque()
+    pending: deque[tuple[float, FrameResult, int]] = deque()
     next_frame_s = 0.0
     next_telemetry_s = 0.0
     last_tick_s = -1.0
@@ -263,6 +262,8 @@ def run_landing(
     aborted_before_touchdown = False
     released = False
     steps = int(math.ceil(sim.timeout_s / dt))
+    if recorder is not None:
+        recorder.run_started(0.0, "lockstep", seed)
 
     for _ in range(steps):
         t = world.time_s
@@ -270,6 +271,8 @@ def run_landing(
             telemetry = world.telemetry(t - last_telemetry_s)
             last_telemetry_s = t
             next_telemetry_s += telemetry_period
+            if recorder is not None:
+                recorder.telemetry(telemetry)
         if t >= next_frame_s - 1e-9:
             next_frame_s += frame_period
             frozen = faults.camera_freeze_at_s is not None and (
@@ -280,15 +283,24 @@ def run_landing(
                 result = tracker.process(image, t, telemetry.attitude)
                 frames += 1
                 detections += result.fix is not None
-                pending.append((t + latency, result))
+                pending.append((t + latency, result, frames))
+                if recorder is not None:
+                    recorder.frame(Frame(image, t, t + latency, frames), result, telemetry.attitude)
         frame = None
+        frame_sequence = None
         if pending and pending[0][0] <= t + 1e-9:
-            frame = pending.popleft()[1]
+            _, frame, frame_sequence = pending.popleft()
         if frame is not None or t - last_tick_s >= 1.0 / _MIN_TICK_RATE_HZ - 1e-9:
             inputs = TickInputs(t, telemetry, frame)
             out = pipeline.step(inputs)
             ticks += 1
             last_tick_s = t
+            if recorder is not None:
+                timings = TickTimings(
+                    frame.capture_time_s if frame else None, t if frame else None, None, None, t, t, t
+                )
+                recorder.tick(inputs, out, out.setpoint, timings, frame_sequence)
+                recorder.truth(t, world.camera_view())
             if on_tick is not None:
                 on_tick(inputs, out, world)
             command = out.command

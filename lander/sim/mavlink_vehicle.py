@@ -23,7 +23,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from lander.config import MissionConfig
 from lander.frames import ned_to_geodetic, quaternion_from_rpy
 from lander.sim.autopilot import FakePx4, Px4Mode, Result
-from lander.sim.lockstep import CameraView
+from lander.sim.camera import CameraView
 
 log = structlog.get_logger("lander.sim.vehicle")
 

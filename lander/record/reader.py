@@ -1,0 +1,97 @@
+"""Reading a flight log back: streamed record by record, so a truncated file yields what it holds.
+
+A log cut short (a SIGKILL, a full disk) ends without its summary; the reader then reports where
+it stopped and returns every complete chunk before that point.  A file that is not MCAP, or that a
+different format version of lander wrote, is refused with a message saying so.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from mcap.records import Channel, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
+
+from lander.record.schemas import FORMAT_VERSION
+
+
+class LogError(Exception):
+    """The file cannot be replayed at all."""
+
+
+@dataclass
+class FlightLog:
+    path: Path
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    schemas: dict[int, Schema] = field(default_factory=dict)
+    channels: dict[int, Channel] = field(default_factory=dict)
+    messages: dict[str, list[tuple[int, int, dict[str, Any]]]] = field(
+        default_factory=dict
+    )  # topic -> (log, pub, body)
+    truncated: str | None = None  # why reading stopped early, if it did
+    message_count: int = 0
+
+    def topic(self, name: str) -> list[dict[str, Any]]:
+        return [body for _, _, body in self.messages.get(name, [])]
+
+    @property
+    def ticks(self) -> list[dict[str, Any]]:
+        return sorted(self.topic("/tick"), key=lambda b: int(b["seq"]))
+
+    @property
+    def start_time_s(self) -> float:
+        run = self.metadata.get("run")
+        if run is None:
+            raise LogError(f"{self.path}: no run metadata (the run never reached its first tick)")
+        return float(run["start_time_s"])
+
+    @property
+    def end_time_s(self) -> float | None:
+        ticks = self.ticks
+        return float(ticks[-1]["time_s"]) if ticks else None
+
+
+def read_log(path: str | Path, topics: set[str] | None = None) -> FlightLog:
+    p = Path(path)
+    if not p.is_file():
+        raise LogError(f"{p}: no such file")
+    out = FlightLog(p)
+    try:
+        stream = p.open("rb")
+    except OSError as exc:
+        raise LogError(f"{p}: cannot open: {exc.strerror or exc}") from exc
+    with stream:
+        reader = StreamReader(stream, record_size_limit=1 << 30)
+        try:
+            for record in reader.records:
+                if isinstance(record, Schema):
+                    out.schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    out.channels[record.id] = record
+                elif isinstance(record, Metadata):
+                    out.metadata[record.name] = dict(record.metadata)
+                elif isinstance(record, Message):
+                    channel = out.channels.get(record.channel_id)
+                    if channel is None or (topics is not None and channel.topic not in topics):
+                        continue
+                    body = json.loads(record.data)
+                    out.messages.setdefault(channel.topic, []).append(
+                        (record.log_time, record.publish_time, body)
+                    )
+                    out.message_count += 1
+        except Exception as exc:  # the format's reader raises many kinds on a cut-off file
+            if not out.metadata and not out.channels:
+                raise LogError(f"{p}: not a readable MCAP flight log ({type(exc).__name__}: {exc})") from exc
+            out.truncated = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+    meta = out.metadata.get("lander")
+    if meta is None:
+        raise LogError(f"{p}: not a lander flight log (no `lander` metadata)")
+    if meta.get("format_version") != FORMAT_VERSION:
+        raise LogError(
+            f"{p}: written by lander {meta.get('version', '?')} in log format "
+            f"{meta.get('format_version', '?')}; this lander reads format {FORMAT_VERSION}"
+        )
+    return out

@@ -1,0 +1,150 @@
+"""Replay a flight log through the same pipeline code and say where it diverges from the record.
+
+From detections (default): the recorded perception results, telemetry and tick times go through
+the estimator, controller and state machine again.  From frames: the recorded images go through
+perception too, in their recorded order with the attitude perception was given then.  With the
+code and config that made the log, both give zero divergence (frames: on a lossless log).
+"""
+
+from __future__ import annotations
+
+import base64
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import cv2
+import numpy as np
+
+from lander.config import MissionConfig
+from lander.frames import Attitude
+from lander.perception.frame import FrameResult, Perception, TrackingPerception
+from lander.pipeline import LandingPipeline, TickInputs
+from lander.record.codec import frame_result_from_json, setpoint_from_json, telemetry_from_json
+from lander.record.reader import FlightLog, LogError
+
+
+@dataclass
+class ReplayReport:
+    ticks: int
+    diverged_ticks: int
+    max_setpoint_diff_mps: float
+    first_divergence_s: float | None
+    replay_speed_x: float
+    source: str
+    frames_reprocessed: int = 0
+    frames_missing: int = 0
+    truncated: str | None = None
+    first_divergence: str | None = None
+
+    def as_json(self) -> dict[str, Any]:
+        return {
+            "ticks": self.ticks,
+            "diverged_ticks": self.diverged_ticks,
+            "max_setpoint_diff_mps": self.max_setpoint_diff_mps,
+            "first_divergence_s": self.first_divergence_s,
+            "replay_speed_x": self.replay_speed_x,
+        }
+
+
+def mission_of(log: FlightLog) -> MissionConfig:
+    raw = log.metadata.get("mission", {}).get("json")
+    if raw is None:
+        raise LogError(f"{log.path}: the log holds no mission config; pass --config")
+    return MissionConfig.model_validate_json(raw)
+
+
+def _decode(body: dict[str, Any]) -> np.ndarray[Any, np.dtype[np.uint8]] | None:
+    buf = np.frombuffer(base64.b64decode(body["data"]), np.uint8)
+    img = cv2.imdecode(buf, cv2.IMREAD_GRAYSCALE)
+    return None if img is None else np.asarray(img, np.uint8)
+
+
+def _reperceive(log: FlightLog, mission: MissionConfig) -> tuple[dict[int, FrameResult], int, int]:
+    images = {int(b["sequence"]): b for b in log.topic("/camera/image")}
+    frames = sorted(log.topic("/camera/frame"), key=lambda b: int(b["sequence"]))
+    tracker = TrackingPerception(Perception(mission))
+    out: dict[int, FrameResult] = {}
+    missing = 0
+    for f in frames:
+        seq = int(f["sequence"])
+        body = images.get(seq)
+        img = _decode(body) if body is not None else None
+        if img is None:
+            missing += 1
+            continue
+        att = f["attitude_rpy_rad"]
+        attitude = None if att is None else Attitude(float(att[0]), float(att[1]), float(att[2]))
+        out[seq] = tracker.process(img, float(f["capture_time_s"]), attitude)
+    return out, len(out), missing
+
+
+def _setpoint_diff(a: Any, b: Any) -> float:
+    if a is None and b is None:
+        return 0.0
+    if a is None or b is None:
+        v = (a or b).velocity_ned_mps
+        return float(math.sqrt(sum(x * x for x in v))) or math.inf
+    return float(max(abs(x - y) for x, y in zip(a.velocity_ned_mps, b.velocity_ned_mps, strict=True)))
+
+
+def replay(log: FlightLog, mission: MissionConfig | None = None, source: str = "detections") -> ReplayReport:
+    if source not in ("detections", "frames"):
+        raise ValueError(f"unknown replay source {source!r}")
+    mission = mission or mission_of(log)
+    ticks = log.ticks
+    started = time.perf_counter()
+    reprocessed = missing = 0
+    perceived: dict[int, FrameResult] = {}
+    if source == "frames":
+        perceived, reprocessed, missing = _reperceive(log, mission)
+    pipeline = LandingPipeline(mission, start_time_s=log.start_time_s)
+    diverged = 0
+    max_diff = 0.0
+    first_s: float | None = None
+    first_what: str | None = None
+    for tick in ticks:
+        frame = None
+        seq = tick.get("frame_sequence")
+        if source == "frames" and seq is not None and int(seq) in perceived:
+            frame = perceived[int(seq)]
+        elif tick.get("frame") is not None:
+            frame = frame_result_from_json(tick["frame"])
+        out = pipeline.step(TickInputs(float(tick["time_s"]), telemetry_from_json(tick["telemetry"]), frame))
+        recorded_sp = setpoint_from_json(tick["setpoint"])
+        diff = _setpoint_diff(out.setpoint, recorded_sp)
+        recorded_tr = tick.get("transition")
+        tr = out.transition
+        transition_differs = (tr is None) != (recorded_tr is None) or (
+            tr is not None
+            and recorded_tr is not None
+            and (tr.target.value != recorded_tr["to"] or tr.event.value != recorded_tr["event"])
+        )
+        phase_differs = out.phase.value != tick["phase"] or out.command.value != tick["command"]
+        if diff > 0.0 or transition_differs or phase_differs:
+            diverged += 1
+            if first_s is None:
+                first_s = float(tick["time_s"]) - log.start_time_s
+                first_what = (
+                    f"phase {out.phase.value} vs recorded {tick['phase']}"
+                    if phase_differs
+                    else "transition differs"
+                    if transition_differs
+                    else f"setpoint differs by {diff:.3g} m/s"
+                )
+        max_diff = max(max_diff, diff) if math.isfinite(diff) else math.inf
+    wall = time.perf_counter() - started
+    span = (float(ticks[-1]["time_s"]) - float(ticks[0]["time_s"])) if len(ticks) > 1 else 0.0
+    return ReplayReport(
+        ticks=len(ticks),
+        diverged_ticks=diverged,
+        max_setpoint_diff_mps=max_diff,
+        first_divergence_s=first_s,
+        replay_speed_x=span / wall if wall > 0 else math.inf,
+        source=source,
+        frames_reprocessed=reprocessed,
+        frames_missing=missing,
+        truncated=log.truncated,
+        first_divergence=first_what,
+    )

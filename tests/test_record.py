@@ -1,0 +1,236 @@
+"""The flight recorder, replay and plots: every tick in the file, Foxglove-readable channels,
+exact replay, and logs that are cut short, corrupt or from another version."""
+
+from __future__ import annotations
+
+import errno
+import io
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+
+from lander.config import MissionConfig, load_mission
+from lander.record.mcap_recorder import McapRecorder
+from lander.record.plots import write_plots
+from lander.record.reader import LogError, read_log
+from lander.record.replay import replay
+from lander.record.schemas import FOXGLOVE, TOPICS
+from lander.sim.lockstep import RunResult, run_landing
+
+MISSIONS = Path(__file__).resolve().parents[1] / "missions"
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _mission(lossless: bool = False) -> MissionConfig:
+    m = load_mission(MISSIONS / "thesis_moving_1mps.yaml")
+    return m.model_copy(update={"recording": m.recording.model_copy(update={"lossless_frames": lossless})})
+
+
+def _record(path: Path, mission: MissionConfig) -> tuple[RunResult, McapRecorder]:
+    rec = McapRecorder.open(path, mission, drop_frames=False)
+    rec.start()
+    try:
+        result = run_landing(mission, 0, recorder=rec)
+    finally:
+        rec.close_sync()
+    return result, rec
+
+
+@pytest.fixture(scope="module")
+def lossless_log(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, RunResult]:
+    path = tmp_path_factory.mktemp("rec") / "lossless.mcap"
+    result, _ = _record(path, _mission(lossless=True))
+    return path, result
+
+
+def test_every_lockstep_tick_is_in_the_file(lossless_log: tuple[Path, RunResult]) -> None:
+    path, result = lossless_log
+    assert result.outcome == "landed"
+    log = read_log(path)
+    assert log.truncated is None
+    assert len(log.ticks) == result.ticks
+    assert [t["seq"] for t in log.ticks] == list(range(1, result.ticks + 1))
+    assert len(log.topic("/camera/frame")) == result.frames
+    assert len(log.topic("/camera/image")) == result.frames
+
+
+def test_channels_carry_the_schemas_foxglove_expects(lossless_log: tuple[Path, RunResult]) -> None:
+    path, _ = lossless_log
+    with path.open("rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert summary is not None
+        by_topic = {c.topic: c for c in summary.channels.values()}
+        assert set(by_topic) == set(TOPICS)
+        for topic, channel in by_topic.items():
+            schema = summary.schemas[channel.schema_id]
+            assert schema.name == TOPICS[topic]
+            assert channel.message_encoding == "json"
+            assert schema.encoding == "jsonschema"
+            body = json.loads(schema.data)
+            assert body["title"] == schema.name
+            if schema.name in FOXGLOVE:
+                assert body["properties"].keys() == FOXGLOVE[schema.name]["properties"].keys()
+        # the well-known messages have the fields Foxglove reads
+        for _, channel, message in reader.iter_messages(topics=["/camera/image", "/camera/markers", "/tf"]):
+            body = json.loads(message.data)
+            if channel.topic == "/camera/image":
+                assert (
+                    body["format"] == "png" and body["data"] and {"sec", "nsec"} <= body["timestamp"].keys()
+                )
+            elif channel.topic == "/camera/markers":
+                assert all(len(p["points"]) == 4 for p in body["points"])
+            else:
+                assert body["transforms"][0]["parent_frame_id"] == "world"
+        metadata = {m.name: m.metadata for m in reader.iter_metadata()}
+    assert {"lander", "mission", "calibration", "run"} <= metadata.keys()
+    assert metadata["lander"]["git_revision"]
+    assert MissionConfig.model_validate_json(metadata["mission"]["json"]).name == "thesis_moving_1mps"
+
+
+def test_replay_of_an_unchanged_run_diverges_by_exactly_zero(lossless_log: tuple[Path, RunResult]) -> None:
+    log = read_log(lossless_log[0])
+    for source in ("detections", "frames"):
+        report = replay(log, source=source)
+        assert report.ticks == len(log.ticks)
+        assert report.diverged_ticks == 0, (source, report)
+        assert report.max_setpoint_diff_mps == 0.0
+        assert report.first_divergence_s is None
+    assert replay(log, source="frames").frames_reprocessed == len(log.topic("/camera/frame"))
+
+
+def test_replay_with_a_changed_config_reports_where_it_diverges(lossless_log: tuple[Path, RunResult]) -> None:
+    log = read_log(lossless_log[0])
+    m = _mission(lossless=True)
+    changed = m.model_copy(update={"controller": m.controller.model_copy(update={"lead_time_s": 0.6})})
+    report = replay(log, changed)
+    assert report.diverged_ticks > 0
+    assert report.first_divergence_s is not None and report.first_divergence_s > 0.0
+    assert report.max_setpoint_diff_mps > 0.0
+
+
+def test_jpeg_frames_replay_reports_the_divergence(tmp_path: Path) -> None:
+    path = tmp_path / "jpeg.mcap"
+    _record(path, _mission(lossless=False))
+    log = read_log(path)
+    assert replay(log, source="detections").diverged_ticks == 0
+    frames = replay(log, source="frames")
+    assert frames.frames_reprocessed > 0  # ran; JPEG changes what the detector sees
+    assert frames.ticks == len(log.ticks)
+
+
+def test_truncated_and_corrupt_logs(lossless_log: tuple[Path, RunResult], tmp_path: Path) -> None:
+    data = lossless_log[0].read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    log = read_log(cut)
+    assert log.truncated is not None
+    assert 0 < len(log.ticks) < len(read_log(lossless_log[0]).ticks)
+    assert replay(log).diverged_ticks == 0  # the readable part replays exactly
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"this is not a flight log" * 100)
+    with pytest.raises(LogError, match="not a readable MCAP"):
+        read_log(junk)
+    with pytest.raises(LogError, match="no such file"):
+        read_log(tmp_path / "missing.mcap")
+
+
+def test_a_log_from_another_format_version_is_refused(tmp_path: Path) -> None:
+    import lander.record.mcap_recorder as recorder_module
+
+    path = tmp_path / "old.mcap"
+    original = recorder_module.FORMAT_VERSION
+    recorder_module.FORMAT_VERSION = "0"
+    try:
+        rec = McapRecorder.open(path, MissionConfig())
+        rec.start()
+        rec.close_sync()
+    finally:
+        recorder_module.FORMAT_VERSION = original
+    with pytest.raises(LogError, match="log format 0"):
+        read_log(path)
+
+
+class _FillingDisk(io.RawIOBase):
+    """A stream that accepts ``capacity`` bytes and then fails like a full disk."""
+
+    def __init__(self, capacity: int) -> None:
+        self.capacity = capacity
+        self.written = 0
+
+    def writable(self) -> bool:
+        return True
+
+    def write(self, b: bytes) -> int:  # type: ignore[override]
+        if self.written + len(b) > self.capacity:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        self.written += len(b)
+        return len(b)
+
+    def tell(self) -> int:
+        return self.written
+
+
+def test_a_full_disk_stops_the_recording_not_the_flight(tmp_path: Path) -> None:
+    disk = _FillingDisk(400_000)
+    mission = _mission()
+    rec = McapRecorder.open_stream(disk, tmp_path / "full.mcap", mission, drop_frames=False)
+    rec.start()
+    result = run_landing(mission, 0, recorder=rec)
+    rec.close_sync()
+    assert result.outcome == "landed"
+    assert rec.failed is not None and "No space left" in rec.failed
+    assert any("recording stopped early" in line for line in rec.report_lines())
+
+
+def test_plots_are_written(lossless_log: tuple[Path, RunResult], tmp_path: Path) -> None:
+    written = write_plots(read_log(lossless_log[0]), tmp_path / "plots")
+    names = {p.stem for p in written}
+    assert {"top_view", "altitude", "horizontal_error", "state_machine", "velocity_north"} <= names
+    assert all(p.stat().st_size > 5000 for p in written)
+
+
+def test_sigkill_mid_flight_leaves_a_log_readable_to_within_a_second(tmp_path: Path) -> None:
+    path = tmp_path / "killed.mcap"
+    cmd = [sys.executable, "-m", "lander.cli", "fly", "--config", str(MISSIONS / "sim-stationary.yaml"),
+           "--record", str(path)]  # fmt: skip
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline:  # wait until the control loop has been ticking a while
+            time.sleep(0.5)
+            if path.exists():
+                try:
+                    if len(read_log(path, topics={"/tick"}).ticks) >= 60:
+                        break
+                except LogError:
+                    pass  # not even the header flushed yet
+        assert proc.poll() is None, "the flight ended before it could be killed"
+        os.kill(proc.pid, signal.SIGKILL)
+        killed_at = time.monotonic()  # the same CLOCK_MONOTONIC the child stamps ticks with
+        proc.wait(10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    log = read_log(path)
+    assert len(log.ticks) > 0
+    last_tick_s = log.end_time_s
+    assert last_tick_s is not None
+    assert killed_at - last_tick_s <= 1.0
+    out = subprocess.run(
+        [sys.executable, "-m", "lander.cli", "replay", str(path), "--json"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    assert report["ticks"] == len(log.ticks) and report["diverged_ticks"] == 0
+    assert "truncated" in out.stderr
