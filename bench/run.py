@@ -68,10 +68,45 @@ def bench_sim_speed() -> None:
     print(f"lockstep simulator, full landing at 848x480 30 fps, one core: {sims / walls:.1f}x real time")
 
 
+def bench_recording() -> None:
+    import tempfile
+
+    from lander.record.mcap_recorder import McapRecorder
+    from lander.record.reader import read_log
+    from lander.record.replay import replay
+
+    mission = load_mission(Path(__file__).resolve().parents[1] / "missions/thesis_moving_1mps.yaml")
+    with tempfile.TemporaryDirectory() as tmp:
+        plain, recorded = [], []
+        path = Path(tmp) / "bench.mcap"
+        for _ in range(2):  # interleaved, so machine noise hits both alike
+            t0 = time.process_time()
+            r = run_landing(mission, 0)
+            plain.append((time.process_time() - t0) / r.ticks)
+            rec = McapRecorder.open(path, mission, drop_frames=False)
+            rec.start()
+            t0 = time.process_time()
+            r = run_landing(mission, 0, recorder=rec)
+            rec.close_sync()
+            recorded.append((time.process_time() - t0) / r.ticks)
+        ratio = min(recorded) / min(plain)
+        print(
+            f"recording (every frame as JPEG q{mission.recording.jpeg_quality}), CPU per tick: {ratio:.3f}x"
+        )
+        log = read_log(path)
+        speeds = [replay(log).replay_speed_x for _ in range(3)]
+        frames = replay(log, source="frames")
+        print(
+            f"replay of a landing: from detections {max(speeds):.0f}x real time, "
+            f"from frames {frames.replay_speed_x:.1f}x real time"
+        )
+
+
 def main() -> int:
     cv2.setNumThreads(1)
     bench_pose_overhead()
     bench_sim_speed()
+    bench_recording()
     return 0
 
 

@@ -141,7 +141,8 @@ class McapRecorder:
     ) -> McapRecorder:
         """A recorder on an open binary stream (``path`` names it in messages)."""
         p = path
-        writer = Writer(stream, compression=CompressionType.ZSTD, chunk_size=1024 * 1024)
+        # LZ4: a tenth of zstd's CPU; most bytes are JPEG, which neither compresses.
+        writer = Writer(stream, compression=CompressionType.LZ4, chunk_size=1024 * 1024)
         writer.start(profile="", library=f"lander {__version__}")
         rec = cls(p, writer, stream, mission, drop_frames)
         for topic, schema in TOPICS.items():
