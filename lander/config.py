@@ -212,7 +212,12 @@ class PerceptionConfig(_Model):
 
 
 class EstimatorConfig(_Model):
-    process_accel_std_mps2: PositiveFloat = 1.0
+    process_accel_std_mps2: PositiveFloat = Field(0.5, description="unmodelled (white) acceleration")
+    process_jerk_std_mps3: NonNegFloat = Field(1.5, description="how fast the pad's acceleration changes")
+    accel_time_constant_s: PositiveFloat = Field(
+        1.5, description="the estimated acceleration decays over this time when not observed"
+    )
+    initial_accel_std_mps2: PositiveFloat = 1.0
     vertical_accel_std_mps2: PositiveFloat = 0.2
     predict_timeout_s: PositiveFloat = 1.5
     gate_chi2: PositiveFloat = Field(16.27, description="Mahalanobis² gate (3 dof; 16.27 ≈ 99.9 %)")
@@ -232,8 +237,8 @@ class EstimatorConfig(_Model):
 class PidConfig(_Model):
     """Per-axis PID on the horizontal position error; output is a velocity (m/s)."""
 
-    kp_per_s: NonNegFloat = 1.0
-    ki_per_s2: NonNegFloat = 0.3
+    kp_per_s: NonNegFloat = 1.6
+    ki_per_s2: NonNegFloat = 0.0  # the autopilot's velocity loop integrates (wind); ours fought turns
     kd: Annotated[
         float, Field(ge=0.0, allow_inf_nan=False, description="dimensionless ((m/s) per (m/s))")
     ] = 0.1
@@ -245,7 +250,14 @@ class ControllerConfig(_Model):
     horizontal: PidConfig = Field(default_factory=PidConfig)
     max_horizontal_speed_mps: Annotated[float, Field(gt=0.0, le=30.0)] = 9.0
     max_setpoint_accel_mps2: Annotated[float, Field(gt=0.0, le=30.0)] = 6.0
-    lead_time_s: NonNegFloat = Field(0.25, description="aim this far ahead of the estimated pad motion")
+    lead_time_s: NonNegFloat = Field(0.4, description="aim this far ahead of the estimated pad motion")
+    accel_feedforward_s: NonNegFloat = Field(
+        1.2, description="feed the pad's velocity this far ahead (its estimated acceleration × this)"
+    )
+    max_pad_accel_mps2: NonNegFloat = Field(3.0, description="estimated pad acceleration used, at most")
+    pad_accel_deadband_mps2: NonNegFloat = Field(
+        0.3, description="estimated pad acceleration below this is treated as noise (soft dead band)"
+    )
     descent_speed_far_mps: Annotated[float, Field(gt=0.0, le=5.0)] = 0.8
     descent_speed_near_mps: Annotated[float, Field(gt=0.0, le=5.0)] = 1.1
     descent_cone_ratio: Annotated[float, Field(gt=0.0, le=5.0)] = Field(
@@ -281,7 +293,12 @@ class FsmConfig(_Model):
     search_waypoint_ned_m: Vec2 = (0.0, 0.0)
     waypoint_radius_m: PositiveFloat = 0.5
     takeoff_tolerance_m: PositiveFloat = 0.3
-    lost_timeout_s: PositiveFloat = Field(1.5, description="predict through a dropout this long, then climb")
+    lost_timeout_s: PositiveFloat = Field(2.5, description="predict through a dropout this long, then climb")
+    search_pursuit_s: NonNegFloat = Field(
+        8.0,
+        description="after losing a pad whose motion was well known, search along its predicted track "
+        "this long before returning to the search waypoint",
+    )
     max_retries: Annotated[int, Field(ge=0, le=100)] = 3
     abort_action: AbortAction = AbortAction.LAND
     battery_abort_fraction: Annotated[float, Field(ge=0.0, le=1.0)] = 0.15

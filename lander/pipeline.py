@@ -300,17 +300,37 @@ class LandingPipeline:
         if phase is Phase.TAKEOFF:
             home = self.home_ned_m if self.home_ned_m is not None else pos
             out = ctrl.go_to(pos, np.array([home[0], home[1], search_d]), 0.5, dt)
+        elif phase is Phase.SEARCH and est is not None and self._pursuing(est):
+            # A moving pad just lost: look for it where it should be now, not back at the waypoint.
+            weight = self.filter.feedforward_weight(est.velocity_std_at_fix_mps)
+            vz = ctrl.hold_altitude_mps(search_d - float(pos[2]))
+            out = ctrl.track(
+                pos, vel, est.position_ned_m, est.velocity_ned_mps, vz, dt, None, weight, est.acceleration_ned_mps2
+            )
         elif phase in (Phase.GOTO_SEARCH, Phase.SEARCH):
             out = ctrl.go_to(pos, np.array([wp[0], wp[1], search_d]), c.max_horizontal_speed_mps / 2, dt)
         elif est is None:
             out = ctrl.go_to(pos, np.array([pos[0], pos[1], self._hold_d(pos)]), 0.0, dt)
         else:
             vertical = self._vertical(t, phase, pos, est, height, err_h)
-            weight = self.filter.feedforward_weight(est.velocity_std_mps)
+            weight = self.filter.feedforward_weight(est.velocity_std_at_fix_mps)
             out = ctrl.track(
-                pos, vel, est.position_ned_m, est.velocity_ned_mps, vertical[0], dt, vertical[1], weight
+                pos,
+                vel,
+                est.position_ned_m,
+                est.velocity_ned_mps,
+                vertical[0],
+                dt,
+                vertical[1],
+                weight,
+                est.acceleration_ned_mps2,
             )
         return Setpoint(out.velocity_ned_mps, yaw), Command.NONE, out
+
+    def _pursuing(self, est: TargetEstimate) -> bool:
+        moving = float(np.hypot(est.velocity_ned_mps[0], est.velocity_ned_mps[1])) > 0.3
+        known = self.filter.feedforward_weight(est.velocity_std_at_fix_mps) >= 0.5
+        return moving and known and est.age_s <= self.mission.fsm.search_pursuit_s
 
     def _hold_d(self, pos: Vec) -> float:
         if self.hold_d_m is None:

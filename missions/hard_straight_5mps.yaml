@@ -3,6 +3,7 @@ name: hard_straight_5mps
 pad: pads/thesis.yaml
 fsm:
   search_altitude_m: 6.0
+  geofence_radius_m: 150.0  # at 5 m/s the chase covers ~80 m before touchdown
 sim:
   seed: 0
   uav:

@@ -131,13 +131,26 @@ class LandingController:
         dt_s: float,
         gate: DescentGate | None = None,
         feedforward_weight: float = 1.0,
+        pad_accel_mps2: Vec | None = None,
     ) -> ControlOutput:
         """Follow the pad horizontally (aiming ahead by the lead time); vertical speed given.
 
         ``feedforward_weight`` (0..1) scales how much the estimated pad velocity is trusted: a
         fresh track's velocity is mostly noise and would send the vehicle chasing it.
         """
-        pad_velocity_mps = pad_velocity_mps * clamp(feedforward_weight, 0.0, 1.0)
+        weight = clamp(feedforward_weight, 0.0, 1.0)
+        pad_velocity_mps = pad_velocity_mps * weight
+        if pad_accel_mps2 is not None and np.all(np.isfinite(pad_accel_mps2)):
+            # Where the pad's velocity is going: the inner loop lags by about its time constant,
+            # so ask now for the velocity the pad will have then (a turning robot's centripetal
+            # acceleration is otherwise a steady lag).
+            ax, ay, _ = limit_norm(float(pad_accel_mps2[0]), float(pad_accel_mps2[1]), self.cfg.max_pad_accel_mps2)
+            # shrink by a dead band: a straight-driving pad's estimated acceleration is noise
+            size = math.hypot(ax, ay)
+            shrink = max(0.0, 1.0 - self.cfg.pad_accel_deadband_mps2 / size) if size > 0.0 else 0.0
+            ax, ay = ax * shrink, ay * shrink
+            tau = self.cfg.accel_feedforward_s
+            pad_velocity_mps = pad_velocity_mps + weight * tau * np.array([ax, ay, 0.0])
         # Lead: compare where both will be one lead time ahead (the inner loop's lag), not where
         # the pad was seen; latency is already removed by the estimator.
         e = relative_lead_m(

@@ -29,7 +29,12 @@ class TargetEstimate:
     velocity_std_mps: float
     age_s: float  # since the last accepted measurement's capture
     yaw_ned_deg: float | None
-    covariance: NDArray[np.float64] | None = None  # 6×6 over (position, velocity) NED
+    acceleration_ned_mps2: Vec | None = None
+    covariance: NDArray[np.float64] | None = None  # 9×9 over (position, velocity, acceleration) NED
+    # Velocity σ as of the last accepted fix: how well the motion was known when the pad was last
+    # seen.  Feed-forward trusts this one, so a confident track keeps its speed through a dropout
+    # instead of decaying with the growing prediction uncertainty.
+    velocity_std_at_fix_mps: float = math.inf
 
 
 @dataclass(frozen=True, slots=True)
@@ -72,12 +77,19 @@ class PositionHistory:
 
 
 class TargetFilter:
-    """Constant-velocity Kalman filter in NED, state [p_n, p_e, p_d, v_n, v_e, v_d]."""
+    """Kalman filter of the pad in NED with a decaying (Singer) acceleration.
+
+    State [p_n, p_e, p_d, v_n, v_e, v_d, a_n, a_e, a_d].  The acceleration state lets a turning
+    robot be followed without the lag a constant-velocity model has (a circle's centripetal
+    acceleration is estimated, not chased); it decays with ``accel_time_constant_s``, so a
+    prediction through a dropout drifts back to constant velocity instead of extrapolating a
+    parabola.
+    """
 
     def __init__(self, cfg: EstimatorConfig) -> None:
         self._cfg = cfg
         self.x: Vec | None = None
-        self.p = np.zeros((6, 6))
+        self.p = np.zeros((9, 9))
         self.time_s = 0.0
         self.rejects_in_row = 0
         self._yaw_rad: float | None = None
@@ -92,18 +104,36 @@ class TargetFilter:
         self._yaw_rad = None
 
     def _transition(self, dt: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        f = np.eye(6)
+        cfg = self._cfg
+        alpha = 1.0 / cfg.accel_time_constant_s
+        decay = math.exp(-alpha * dt)
+        f = np.eye(9)
         f[0:3, 3:6] = np.eye(3) * dt
-        q = np.zeros((6, 6))
-        for axis, sigma in (
-            (0, self._cfg.process_accel_std_mps2),
-            (1, self._cfg.process_accel_std_mps2),
-            (2, self._cfg.vertical_accel_std_mps2),
+        f[0:3, 6:9] = np.eye(3) * ((alpha * dt - 1.0 + decay) / (alpha * alpha))
+        f[3:6, 6:9] = np.eye(3) * ((1.0 - decay) / alpha)
+        f[6:9, 6:9] = np.eye(3) * decay
+        q = np.zeros((9, 9))
+        for axis, accel_sigma, jerk_sigma in (
+            (0, cfg.process_accel_std_mps2, cfg.process_jerk_std_mps3),
+            (1, cfg.process_accel_std_mps2, cfg.process_jerk_std_mps3),
+            (2, cfg.vertical_accel_std_mps2, 0.0),
         ):
-            s2 = sigma * sigma
-            q[axis, axis] = s2 * dt**3 / 3.0
-            q[axis, axis + 3] = q[axis + 3, axis] = s2 * dt**2 / 2.0
-            q[axis + 3, axis + 3] = s2 * dt
+            i, j, k = axis, axis + 3, axis + 6
+            s2 = accel_sigma * accel_sigma  # unmodelled acceleration (white): the old CV part
+            q[i, i] += s2 * dt**3 / 3.0
+            q[i, j] += s2 * dt**2 / 2.0
+            q[j, i] += s2 * dt**2 / 2.0
+            q[j, j] += s2 * dt
+            g2 = jerk_sigma * jerk_sigma  # changes of the modelled acceleration (white jerk)
+            block = np.array(
+                [
+                    [dt**5 / 20.0, dt**4 / 8.0, dt**3 / 6.0],
+                    [dt**4 / 8.0, dt**3 / 3.0, dt**2 / 2.0],
+                    [dt**3 / 6.0, dt**2 / 2.0, dt],
+                ]
+            )
+            idx = np.array([i, j, k])
+            q[np.ix_(idx, idx)] += g2 * block
         return f, q
 
     def _predicted(self, time_s: float) -> tuple[Vec, NDArray[np.float64]]:
@@ -130,7 +160,7 @@ class TargetFilter:
                 return UpdateResult(False, False, math.nan)  # out of order: older than the state
             return self._initialize(capture_time_s, pad_ned_m, r, yaw_ned_deg)
         x_pred, p_pred = self._predicted(capture_time_s)
-        h = np.zeros((3, 6))
+        h = np.zeros((3, 9))
         h[:, :3] = np.eye(3)
         innovation = pad_ned_m - x_pred[:3]
         s = p_pred[:3, :3] + r
@@ -144,7 +174,7 @@ class TargetFilter:
             return UpdateResult(False, False, d2)
         gain = p_pred @ h.T @ s_inv
         self.x = x_pred + gain @ innovation
-        joseph = np.eye(6) - gain @ h
+        joseph = np.eye(9) - gain @ h
         self.p = joseph @ p_pred @ joseph.T + gain @ r @ gain.T
         self.time_s = capture_time_s
         self.rejects_in_row = 0
@@ -160,11 +190,13 @@ class TargetFilter:
         reset: bool = False,
         d2: float = 0.0,
     ) -> UpdateResult:
-        self.x = np.concatenate([z, np.zeros(3)])
-        self.p = np.zeros((6, 6))
+        self.x = np.concatenate([z, np.zeros(6)])
+        self.p = np.zeros((9, 9))
         self.p[:3, :3] = r
         v = self._cfg.initial_velocity_std_mps**2
-        self.p[3:, 3:] = np.diag([v, v, 0.1 * v])
+        self.p[3:6, 3:6] = np.diag([v, v, 0.1 * v])
+        a = self._cfg.initial_accel_std_mps2**2
+        self.p[6:9, 6:9] = np.diag([a, a, 0.01 * a])
         self.time_s = time_s
         self.rejects_in_row = 0
         self._yaw_rad = None
@@ -190,10 +222,12 @@ class TargetFilter:
         x, p = self._predicted(time_s)
         return TargetEstimate(
             position_ned_m=x[:3],
-            velocity_ned_mps=x[3:],
+            velocity_ned_mps=x[3:6],
+            acceleration_ned_mps2=x[6:9],
             position_std_m=float(math.sqrt(max(np.trace(p[:3, :3]), 0.0))),
             velocity_std_mps=float(math.sqrt(max(p[3, 3] + p[4, 4], 0.0))),
             age_s=time_s - self.time_s,
             yaw_ned_deg=None if self._yaw_rad is None else math.degrees(self._yaw_rad),
             covariance=p,
+            velocity_std_at_fix_mps=float(math.sqrt(max(self.p[3, 3] + self.p[4, 4], 0.0))),
         )
