@@ -148,6 +148,7 @@ class Flight:
         self.recorder: Recorder = recorder or NullRecorder()
         self.record_path = record_path
         self.fake: Any = None  # lander.sim.mavlink_vehicle.FakeVehicle when the vehicle is built in
+        self.external: Any = None  # lander.sim.external.ExternalWorld: virtual robot, real autopilot
         self.vehicle: MavsdkVehicle | None = None
         self.capture: CameraCapture | None = None
         self.pipeline: LandingPipeline | None = None
@@ -183,10 +184,14 @@ class Flight:
         if m.sim is not None and m.camera.source == "sim":
             from lander.camera.sim_source import SimCameraSource
 
-            if self.fake is None:
-                raise CameraError("the simulated camera needs the built-in vehicle (sim.vehicle: internal)")
-            fake = self.fake
-            return SimCameraSource(m, fake.camera_view, lambda: fake.sim_time_s, self.clock, m.sim.seed)
+            if self.fake is not None:
+                fake = self.fake
+                return SimCameraSource(m, fake.camera_view, lambda: fake.sim_time_s, self.clock, m.sim.seed)
+            from lander.sim.external import ExternalWorld
+
+            assert self.vehicle is not None
+            self.external = ExternalWorld(m, self.clock, self.vehicle.telemetry, self.vehicle.truth)
+            return SimCameraSource(m, self.external.camera_view, self.external.time_s, self.clock, m.sim.seed)
         if m.camera.source == "sim":
             raise CameraError("camera.source is 'sim' but the mission has no `sim:` section")
         from lander.camera.opencv_source import OpenCvSource
@@ -268,6 +273,8 @@ class Flight:
         vehicle = self.vehicle
         assert vehicle is not None
         await vehicle.connect(m.connection.ready_timeout_s)
+        if m.sim is not None and m.sim.vehicle == "external":
+            await vehicle.request_truth(m.camera.frame_rate_hz * 2)
         helpers.append(group.create_task(self._guard("telemetry", vehicle.run_telemetry())))
         await vehicle.wait_ready(m.connection.ready_timeout_s)
         source = await asyncio.to_thread(self._camera_source)  # renderer set-up takes ~0.2 s

@@ -99,6 +99,17 @@ def ned_to_geodetic(
     return lat, lon, alt0 - position_ned_m[2]
 
 
+def geodetic_to_ned(
+    lat_deg: float, lon_deg: float, alt_m: float, origin_lat_lon_alt: tuple[float, float, float]
+) -> tuple[float, float, float]:
+    """Inverse of :func:`ned_to_geodetic` (flat earth about the origin)."""
+    lat0, lon0, alt0 = origin_lat_lon_alt
+    earth_radius_m = 6_371_000.0
+    north = math.radians(lat_deg - lat0) * earth_radius_m
+    east = math.radians(lon_deg - lon0) * earth_radius_m * math.cos(math.radians(lat0))
+    return north, east, alt0 - alt_m
+
+
 def wrap_angle_rad(angle_rad: float) -> float:
     """Wrap to [-π, π)."""
     return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi

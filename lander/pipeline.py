@@ -305,7 +305,15 @@ class LandingPipeline:
             weight = self.filter.feedforward_weight(est.velocity_std_at_fix_mps)
             vz = ctrl.hold_altitude_mps(search_d - float(pos[2]))
             out = ctrl.track(
-                pos, vel, est.position_ned_m, est.velocity_ned_mps, vz, dt, None, weight, est.acceleration_ned_mps2
+                pos,
+                vel,
+                est.position_ned_m,
+                est.velocity_ned_mps,
+                vz,
+                dt,
+                None,
+                weight,
+                est.acceleration_ned_mps2,
             )
         elif phase in (Phase.GOTO_SEARCH, Phase.SEARCH):
             out = ctrl.go_to(pos, np.array([wp[0], wp[1], search_d]), c.max_horizontal_speed_mps / 2, dt)

@@ -157,3 +157,43 @@ def test_no_autopilot_is_a_clear_vehicle_error(url: str) -> None:
     assert summary.outcome == "vehicle_error"
     assert summary.exit_code == ExitCode.VEHICLE
     assert "no autopilot" in summary.message
+
+
+def test_virtual_camera_against_an_external_autopilot_uses_its_truth() -> None:
+    """`sim.vehicle: external` (how PX4 SITL is flown): our fake runs standalone, as PX4 would."""
+    from lander.sim.mavlink_vehicle import FakeVehicle
+
+    base = _mission("sim-stationary.yaml")
+    assert base.sim is not None
+    port = _free_port()
+    mission = base.model_copy(
+        update={
+            "sim": base.sim.model_copy(update={"vehicle": "external"}),
+            "connection": base.connection.model_copy(update={"url": f"udpin://127.0.0.1:{port}"}),
+        }
+    )
+
+    async def go() -> tuple[FlightSummary, Flight]:
+        autopilot = FakeVehicle(base, ("127.0.0.1", port))
+        await autopilot.start()
+        runner = asyncio.create_task(autopilot.run())
+        flight = Flight(mission)
+        try:
+            return await asyncio.wait_for(flight.run(), _FLIGHT_TIMEOUT_S), flight
+        finally:
+            autopilot.close()
+            await runner
+
+    summary, flight = asyncio.run(go())
+    assert flight.fake is None and flight.external is not None
+    assert flight.external.used_truth > 0  # rendered from HIL_STATE_QUATERNION, not the estimate
+    assert summary.outcome == "landed", summary.lines()
+    assert summary.exit_code == 0
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])

@@ -144,7 +144,9 @@ class LandingController:
             # Where the pad's velocity is going: the inner loop lags by about its time constant,
             # so ask now for the velocity the pad will have then (a turning robot's centripetal
             # acceleration is otherwise a steady lag).
-            ax, ay, _ = limit_norm(float(pad_accel_mps2[0]), float(pad_accel_mps2[1]), self.cfg.max_pad_accel_mps2)
+            ax, ay, _ = limit_norm(
+                float(pad_accel_mps2[0]), float(pad_accel_mps2[1]), self.cfg.max_pad_accel_mps2
+            )
             # shrink by a dead band: a straight-driving pad's estimated acceleration is noise
             size = math.hypot(ax, ay)
             shrink = max(0.0, 1.0 - self.cfg.pad_accel_deadband_mps2 / size) if size > 0.0 else 0.0

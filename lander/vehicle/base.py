@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from enum import StrEnum
 from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
 
 from lander.telemetry import Setpoint, Telemetry
 
@@ -18,6 +22,16 @@ class VehicleFailure(StrEnum):
     OFFBOARD_REFUSED = "offboard_refused"
     LINK_LOST = "link_lost"
     COMMAND_FAILED = "command_failed"
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleTruth:
+    """A simulator's true state of the vehicle (not the autopilot's estimate), local NED."""
+
+    received_s: float
+    position_ned_m: tuple[float, float, float]
+    velocity_ned_mps: tuple[float, float, float]
+    rot_ned_frd: NDArray[np.float64]
 
 
 class VehicleError(Exception):

@@ -11,6 +11,7 @@ leaves offboard without our asking, nothing is sent again in this run: the pilot
 from __future__ import annotations
 
 import asyncio
+import json
 import math
 from collections.abc import AsyncIterator, Callable
 from typing import Any, TypeVar
@@ -18,6 +19,7 @@ from typing import Any, TypeVar
 import structlog
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk, MavsdkConnectionError, System
 from mavsdk.asyncio.plugins.action import ActionAsync, ActionError
+from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync, MavlinkMessage
 from mavsdk.asyncio.plugins.offboard import OffboardAsync, OffboardError, VelocityNedYaw
 from mavsdk.asyncio.plugins.telemetry import FlightMode as MavFlightMode
 from mavsdk.asyncio.plugins.telemetry import LandedState as MavLandedState
@@ -27,9 +29,9 @@ from mavsdk.logging import LogLevel, log_subscribe
 from lander.clock import Clock
 from lander.config import ConnectionConfig, ControllerConfig
 from lander.control.safety import bounded_setpoint
-from lander.frames import Attitude
+from lander.frames import Attitude, geodetic_to_ned, rot_from_quaternion
 from lander.telemetry import FlightMode, LandedState, Setpoint, Telemetry
-from lander.vehicle.base import VehicleError, VehicleFailure
+from lander.vehicle.base import VehicleError, VehicleFailure, VehicleTruth
 
 log = structlog.get_logger("lander.vehicle")
 
@@ -100,6 +102,9 @@ class MavsdkVehicle:
         self._released = False
         self.on_release: Callable[[FlightMode], None] | None = None
         self.setpoints_sent = 0
+        self._home: tuple[float, float, float] | None = None
+        self._truth: VehicleTruth | None = None
+        self._direct: MavlinkDirectAsync | None = None
 
     # ------------------------------------------------------------------ connection
     async def connect(self, timeout_s: float) -> None:
@@ -159,6 +164,10 @@ class MavsdkVehicle:
             group.create_task(self._follow(tel.subscribe_flight_mode(), self._on_mode))
             group.create_task(self._follow(tel.subscribe_battery(), self._on_battery))
             group.create_task(self._follow(tel.subscribe_health(), self._on_health))
+            group.create_task(self._follow(tel.subscribe_home(), self._on_home))
+            if self._direct is not None:
+                stream = self._direct.subscribe_message("HIL_STATE_QUATERNION")
+                group.create_task(self._follow(stream, self._on_truth))
 
     async def _follow(self, stream: AsyncIterator[T], handler: Callable[[T], None]) -> None:
         async for item in stream:
@@ -190,6 +199,62 @@ class MavsdkVehicle:
     def _on_health(self, health: Any) -> None:
         self._armable = bool(health.is_armable)
         self._position_ok = bool(health.is_local_position_ok)
+
+    def _on_home(self, home: Any) -> None:
+        lat, lon, alt = float(home.latitude_deg), float(home.longitude_deg), float(home.absolute_altitude_m)
+        if all(math.isfinite(x) for x in (lat, lon, alt)):
+            self._home = (lat, lon, alt)
+
+    def _on_truth(self, message: Any) -> None:
+        if self._home is None:
+            return
+        f = json.loads(message.fields_json)
+        q = f.get("attitude_quaternion")
+        if not q or len(q) != 4:
+            return
+        north, east, down = geodetic_to_ned(f["lat"] * 1e-7, f["lon"] * 1e-7, f["alt"] * 1e-3, self._home)
+        try:
+            rot = rot_from_quaternion(float(q[0]), float(q[1]), float(q[2]), float(q[3]))
+        except ValueError:
+            return
+        self._truth = VehicleTruth(
+            self._clock.now_s(),
+            (north, east, down),
+            (f["vx"] * 0.01, f["vy"] * 0.01, f["vz"] * 0.01),
+            rot,
+        )
+
+    async def request_truth(self, rate_hz: float) -> bool:
+        """Ask for the simulator's true state (PX4 SIH sends HIL_STATE_QUATERNION when asked)."""
+        assert self._system is not None
+        self._direct = MavlinkDirectAsync(self._system)
+        fields = {
+            "target_system": 1,
+            "target_component": 1,
+            "command": 511,  # MAV_CMD_SET_MESSAGE_INTERVAL
+            "confirmation": 0,
+            "param1": 115.0,  # HIL_STATE_QUATERNION
+            "param2": 1e6 / rate_hz,
+            "param3": 0.0,
+            "param4": 0.0,
+            "param5": 0.0,
+            "param6": 0.0,
+            "param7": 0.0,
+        }
+        command = MavlinkMessage(message_name="COMMAND_LONG", fields_json=json.dumps(fields))
+        try:
+            ack = await asyncio.wait_for(self._direct.send_command(command), 5.0)
+        except Exception as exc:  # older autopilots, no MavlinkDirect support: use the estimate
+            log.warning("simulator truth not available; the camera renders from the estimate", error=str(exc))
+            return False
+        result = json.loads(ack.fields_json).get("result") if ack.fields_json else None
+        if result != 0:
+            log.warning("simulator truth refused; the camera renders from the estimate", result=result)
+            return False
+        return True
+
+    def truth(self) -> VehicleTruth | None:
+        return self._truth
 
     def _on_mode(self, mode: Any) -> None:
         new = _FLIGHT_MODES.get(mode, FlightMode.OTHER)

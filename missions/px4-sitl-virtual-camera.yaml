@@ -1,0 +1,30 @@
+# PX4's own SITL (SIH, headless) with lander's virtual robot and camera: see docs/flying.md.
+#   make px4_sitl sihsim_quadx        (in PX4-Autopilot)
+#   lander fly --config missions/px4-sitl-virtual-camera.yaml
+# PX4 flies; lander renders the camera from PX4 SIH's true state (HIL_STATE_QUATERNION), and the
+# pad lies on the ground (roof height 0) because SIH knows no robot to land on.
+name: px4-sitl-virtual-camera
+pad: pads/thesis.yaml
+connection:
+  url: udpin://0.0.0.0:14540
+  ready_timeout_s: 90.0
+camera:
+  source: sim
+controller:
+  max_horizontal_speed_mps: 5.0
+fsm:
+  search_altitude_m: 6.0
+  geofence_radius_m: 40.0
+  geofence_max_altitude_m: 15.0
+  battery_abort_fraction: 0.2
+  mission_timeout_s: 180.0
+  search_timeout_s: 60.0
+  abort_action: land
+sim:
+  vehicle: external
+  ugv:
+    path: straight
+    start_ned_m: [-4.0, 0.0]
+    speed_mps: 0.5
+    start_delay_s: 10.0
+    roof_height_m: 0.0
