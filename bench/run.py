@@ -10,10 +10,10 @@ import cv2
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from lander.config import IntrinsicsConfig, MissionConfig, load_mission  # noqa: E402
-from lander.perception.frame import Perception  # noqa: E402
-from lander.sim.lockstep import run_landing  # noqa: E402
-from tests.perception_scenes import make_scenes  # noqa: E402
+from lander.config import IntrinsicsConfig, MissionConfig, load_mission
+from lander.perception.frame import Perception
+from lander.sim.lockstep import run_landing
+from tests.perception_scenes import make_scenes
 
 
 def _best_of(fn, repeats: int = 5) -> float:  # type: ignore[no-untyped-def]
@@ -35,15 +35,15 @@ def bench_pose_overhead() -> None:
         scenes = make_scenes(mission, perception, [1.0, 2.0, 4.0, 6.0], 10, seed=5)
         raw = perception.detector._detector  # the bare cv2.aruco.ArucoDetector
 
-        def detect_only() -> None:
+        def detect_only(scenes=scenes, raw=raw) -> None:  # type: ignore[no-untyped-def]
             for s in scenes:
                 raw.detectMarkers(s.image)
 
-        def full() -> None:
+        def full(scenes=scenes, perception=perception) -> None:  # type: ignore[no-untyped-def]
             for s in scenes:
                 perception.process(s.image, 0.0, s.attitude)
 
-        def detect_refined() -> None:
+        def detect_refined(scenes=scenes, perception=perception) -> None:  # type: ignore[no-untyped-def]
             for s in scenes:
                 perception.detector.detect(s.image)
 

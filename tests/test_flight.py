@@ -197,3 +197,16 @@ def _free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
+
+
+def test_a_camera_that_cannot_open_is_a_clear_camera_error() -> None:
+    base = _mission("sim-stationary.yaml")
+    mission = base.model_copy(
+        update={"camera": base.camera.model_copy(update={"source": "/nonexistent/video.mp4"})}
+    )
+    flight = Flight(mission)
+    summary = asyncio.run(asyncio.wait_for(flight.run(), _FLIGHT_TIMEOUT_S))
+    assert summary.outcome == "camera_error"
+    assert summary.exit_code == ExitCode.CAMERA
+    assert "neither a device, a pipeline nor a file" in summary.message
+    assert not flight.fake.px4.armed  # never armed without a camera

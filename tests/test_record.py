@@ -234,3 +234,16 @@ def test_sigkill_mid_flight_leaves_a_log_readable_to_within_a_second(tmp_path: P
     report = json.loads(out.stdout)
     assert report["ticks"] == len(log.ticks) and report["diverged_ticks"] == 0
     assert "truncated" in out.stderr
+
+
+def test_replay_and_plot_commands_report_bad_files_without_a_traceback(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from lander.cli import main
+
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"\x00" * 1000)
+    assert main(["replay", str(junk)]) == 2
+    assert "not a readable MCAP flight log" in capsys.readouterr().err
+    assert main(["plot", str(tmp_path / "missing.mcap"), "--out", str(tmp_path / "p")]) == 2
+    assert "no such file" in capsys.readouterr().err
