@@ -22,7 +22,8 @@ def test_every_shipped_mission_is_valid() -> None:
     assert len(missions) >= 19
     for path in missions:
         m = load_mission(path)
-        assert m.sim is not None
+        # every mission simulates, except those that fly a real vehicle with a real camera
+        assert m.sim is not None or m.camera.source != "sim", path.name
         assert [mk.id for mk in m.pad.markers] == [55, 168, 227, 946]
 
 
