@@ -189,7 +189,15 @@ class CameraConfig(_Model):
 class PerceptionConfig(_Model):
     adaptive_window_px: Annotated[int, Field(ge=3, le=99)] = 15
     min_marker_perimeter_rate: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.02
-    corner_refinement: Literal["none", "subpix", "contour", "edges"] = "edges"
+    corner_refinement: Literal["none", "subpix", "contour", "edges"] = Field(
+        "edges",
+        description="`edges`: our edge-profile fit (most accurate); `contour`: OpenCV's line fit inside "
+        "detectMarkers plus `corner_bias_px` (~0.2 ms less per frame, worse far outliers)",
+    )
+    corner_bias_px: Annotated[float, Field(ge=0.0, le=2.0)] = Field(
+        0.5,
+        description="outward correction of OpenCV's corners (they sit inside the square); not for `edges`",
+    )
     polygon_approx_rate: Annotated[float, Field(gt=0.0, le=0.2)] = Field(
         0.05,
         description="contour-to-quad tolerance (OpenCV default 0.03 lost blurred 17-20 px markers at 6-8 m)",

@@ -10,6 +10,7 @@ Fitting a line to each edge's half-contrast crossings and intersecting them is u
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import cv2
@@ -148,6 +149,18 @@ def refine_corners_by_edges(
     return result[0] if single else result
 
 
+def unbias_corners(corners: NDArray[np.float64], bias_px: float) -> NDArray[np.float64]:
+    """Move each corner ``bias_px`` outward across both of its edges (N×4×2 in, N×4×2 out).
+
+    OpenCV's contour-refined corners sit about half a pixel inside the black square (the contour
+    runs along the dark pixels' centres); across both edges that is √2·bias along the diagonal.
+    """
+    centre = corners.mean(axis=1, keepdims=True)
+    d = corners - centre
+    n = np.sqrt(np.sum(d * d, axis=2, keepdims=True))
+    return corners + d / np.maximum(n, 1e-9) * (bias_px * math.sqrt(2.0))
+
+
 class MarkerDetector:
     """Finds the pad's markers in a grey (or BGR) image."""
 
@@ -156,6 +169,7 @@ class MarkerDetector:
         dictionary = layout.restricted_dictionary()
         self._bits = int(dictionary.markerSize)
         self._edge_fit = cfg.corner_refinement == "edges"
+        self._bias_px = cfg.corner_bias_px
         self._detector = cv2.aruco.ArucoDetector(dictionary, detector_parameters(cfg))
 
     def detect(self, image: NDArray[np.uint8]) -> list[MarkerDetection]:
@@ -167,6 +181,8 @@ class MarkerDetector:
         stacked = np.asarray(corners, np.float64).reshape(-1, 4, 2)
         if self._edge_fit:
             stacked = refine_corners_by_edges(grey, stacked, self._bits)
+        elif self._bias_px:
+            stacked = unbias_corners(stacked, self._bias_px)
         for pts, i in zip(stacked, idx.ravel(), strict=True):
             marker_id = int(self._ids[int(i)])
             det = MarkerDetection(marker_id, pts)
