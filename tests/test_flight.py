@@ -7,6 +7,7 @@ the vehicle did and what lander commanded — never how long anything took.
 from __future__ import annotations
 
 import asyncio
+import json
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -18,6 +19,8 @@ from lander.app import ExitCode, Flight, FlightSummary
 from lander.config import MissionConfig, load_mission
 from lander.fsm import Phase
 from lander.record.mcap_recorder import McapRecorder
+from lander.record.reader import read_log
+from lander.record.replay import replay
 
 MISSIONS = Path(__file__).resolve().parents[1] / "missions"
 _FLIGHT_TIMEOUT_S = 150.0
@@ -59,7 +62,10 @@ def _offboard_requests(flight: Flight) -> list[float]:
 
 
 def test_lands_on_a_stationary_pad_and_records_every_tick(tmp_path: Path) -> None:
-    mission = _mission("sim-stationary.yaml")
+    base = _mission("sim-stationary.yaml")
+    mission = base.model_copy(
+        update={"recording": base.recording.model_copy(update={"lossless_frames": True})}
+    )
     path = tmp_path / "flight.mcap"
     recorder = McapRecorder.open(path, mission)
     recorder.start()
@@ -86,6 +92,14 @@ def test_lands_on_a_stationary_pad_and_records_every_tick(tmp_path: Path) -> Non
         reader = make_reader(f)
         ticks = [m for _, ch, m in reader.iter_messages(topics=["/tick"])]
     assert len(ticks) == summary.ticks == flight._ticks
+    # and the live run replays exactly: from its detections, and from its (lossless) frames
+    log = read_log(path)
+    assert log.truncated is None
+    for source in ("detections", "frames"):
+        report = replay(log, source=source)
+        assert report.ticks == summary.ticks
+        assert report.diverged_ticks == 0, (source, report)
+        assert report.max_setpoint_diff_mps == 0.0
 
 
 def test_lands_on_a_pad_moving_at_one_metre_per_second() -> None:
@@ -210,3 +224,39 @@ def test_a_camera_that_cannot_open_is_a_clear_camera_error() -> None:
     assert summary.exit_code == ExitCode.CAMERA
     assert "neither a device, a pipeline nor a file" in summary.message
     assert not flight.fake.px4.armed  # never armed without a camera
+
+
+def test_sigint_is_a_safe_stop_that_finishes_the_log(tmp_path: Path) -> None:
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    root = Path(__file__).resolve().parents[1]
+    path = tmp_path / "interrupted.mcap"
+    cmd = [sys.executable, "-m", "lander.cli", "fly", "--config", str(MISSIONS / "sim-stationary.yaml"),
+           "--record", str(path), "--json-logs"]  # fmt: skip
+    proc = subprocess.Popen(cmd, cwd=root, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline:
+            time.sleep(0.5)
+            try:
+                if len(read_log(path, topics={"/tick"}).ticks) >= 60:
+                    break
+            except Exception:
+                pass
+        os.kill(proc.pid, signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == ExitCode.INTERRUPTED, err[-2000:]
+    events = [json.loads(line) for line in err.splitlines() if line.startswith("{")]
+    safe = [e for e in events if e.get("event") == "safe stop"]
+    assert safe and safe[0]["action"] == "land"
+    assert not any(e.get("event") == "hand-over refused" for e in events)  # the land was acknowledged
+    log = read_log(path)
+    assert log.truncated is None  # finished properly, summary and all
+    assert "interrupted" in out
