@@ -102,11 +102,45 @@ def bench_recording() -> None:
         )
 
 
+def bench_live_recording() -> None:
+    """The same comparison on `lander fly` against the built-in fake PX4 (real time, MAVSDK)."""
+    import asyncio
+    import tempfile
+
+    from lander.app import Flight
+    from lander.record.mcap_recorder import McapRecorder
+
+    mission = load_mission(Path(__file__).resolve().parents[1] / "missions/sim-stationary.yaml")
+
+    async def fly(record: Path | None) -> tuple[float, int, str]:
+        recorder = None
+        if record is not None:
+            recorder = McapRecorder.open(record, mission)
+            recorder.start()
+        flight = Flight(mission, recorder=recorder)
+        t0 = time.process_time()
+        summary = await flight.run()
+        cpu = time.process_time() - t0
+        if recorder is not None:
+            await recorder.close()
+        return cpu / max(summary.ticks, 1), summary.ticks, summary.outcome
+
+    with tempfile.TemporaryDirectory() as tmp:
+        plain_cpu, plain_ticks, plain_out = asyncio.run(fly(None))
+        rec_cpu, rec_ticks, rec_out = asyncio.run(fly(Path(tmp) / "live.mcap"))
+    print(
+        f"live flight on the fake PX4 (its physics and camera rendering in the same process), CPU per tick "
+        f"with recording / without: {rec_cpu / plain_cpu:.3f}x ({plain_out}, {rec_out})"
+    )
+
+
 def main() -> int:
     cv2.setNumThreads(1)
     bench_pose_overhead()
     bench_sim_speed()
     bench_recording()
+    if "--quick" not in sys.argv:
+        bench_live_recording()
     return 0
 
 

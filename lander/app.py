@@ -348,8 +348,9 @@ class Flight:
                         log.error("camera ended: no more frames; the state machine will lose the pad")
                         await asyncio.Event().wait()  # nothing more to do; keep the flight going
                     continue
-                tel = vehicle.telemetry()
-                attitude = tel.attitude if tel is not None and math.isfinite(tel.attitude.roll_rad) else None
+                attitude = vehicle.attitude_at(frame.capture_time_s)
+                if attitude is not None and not math.isfinite(attitude.roll_rad):
+                    attitude = None
                 start = self.clock.now_s()
                 result = await loop.run_in_executor(
                     pool, tracker.process, frame.image, frame.capture_time_s, attitude
@@ -543,10 +544,21 @@ class Flight:
 
     async def _monitor_lag(self) -> None:
         loop = asyncio.get_running_loop()
+        period_s = 1.0 / self.mission.connection.setpoint_rate_hz
         while True:
             start = loop.time()
             await asyncio.sleep(_LAG_PROBE_S)
-            self._lags_s.append(max(0.0, loop.time() - start - _LAG_PROBE_S))
+            lag = max(0.0, loop.time() - start - _LAG_PROBE_S)
+            self._lags_s.append(lag)
+            if lag > period_s:
+                log.warning(
+                    "event loop blocked for longer than a control period",
+                    lag_ms=round(lag * 1e3, 1),
+                    phase=self._phase_name(),
+                )
+
+    def _phase_name(self) -> str:
+        return "setup" if self.pipeline is None else self.pipeline.fsm.phase.value
 
     async def _teardown(self) -> None:
         if self.capture is not None:

@@ -17,6 +17,7 @@ as MAVLink ATTITUDE reports it).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -171,3 +172,22 @@ FRD_FORWARD: Vec = np.array([1.0, 0.0, 0.0])
 FRD_RIGHT: Vec = np.array([0.0, 1.0, 0.0])
 NED_NORTH: Vec = np.array([1.0, 0.0, 0.0])
 NED_EAST: Vec = np.array([0.0, 1.0, 0.0])
+
+
+def attitude_at(samples: Sequence[tuple[float, Attitude]], time_s: float) -> Attitude | None:
+    """Linear interpolation in a time-ordered attitude history (yaw across ±π handled)."""
+    if not samples:
+        return None
+    if time_s <= samples[0][0]:
+        return samples[0][1]
+    if time_s >= samples[-1][0]:
+        return samples[-1][1]
+    for (t0, a0), (t1, a1) in zip(samples, list(samples)[1:], strict=False):
+        if t0 <= time_s <= t1:
+            w = (time_s - t0) / (t1 - t0) if t1 > t0 else 1.0
+            return Attitude(
+                a0.roll_rad + w * (a1.roll_rad - a0.roll_rad),
+                a0.pitch_rad + w * (a1.pitch_rad - a0.pitch_rad),
+                wrap_angle_rad(a0.yaw_rad + w * wrap_angle_rad(a1.yaw_rad - a0.yaw_rad)),
+            )
+    return samples[-1][1]

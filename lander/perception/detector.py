@@ -158,7 +158,8 @@ def unbias_corners(corners: NDArray[np.float64], bias_px: float) -> NDArray[np.f
     centre = corners.mean(axis=1, keepdims=True)
     d = corners - centre
     n = np.sqrt(np.sum(d * d, axis=2, keepdims=True))
-    return corners + d / np.maximum(n, 1e-9) * (bias_px * math.sqrt(2.0))
+    out: NDArray[np.float64] = corners + d / np.maximum(n, 1e-9) * (bias_px * math.sqrt(2.0))
+    return out
 
 
 class MarkerDetector:

@@ -9,6 +9,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from lander.frames import Attitude
 from lander.telemetry import Setpoint, Telemetry
 
 
@@ -65,6 +66,10 @@ class Vehicle(Protocol):
 
     def telemetry(self) -> Telemetry | None:
         """The latest complete snapshot, or None before one has arrived."""
+        ...
+
+    def attitude_at(self, time_s: float) -> Attitude | None:
+        """The attitude at an earlier instant (a frame's capture), from recent telemetry."""
         ...
 
     def last_message_s(self) -> float | None:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import asyncio
 import json
 import math
+from collections import deque
 from collections.abc import AsyncIterator, Callable
 from typing import Any, TypeVar
 
@@ -29,7 +30,7 @@ from mavsdk.logging import LogLevel, log_subscribe
 from lander.clock import Clock
 from lander.config import ConnectionConfig, ControllerConfig
 from lander.control.safety import bounded_setpoint
-from lander.frames import Attitude, geodetic_to_ned, rot_from_quaternion
+from lander.frames import Attitude, attitude_at, geodetic_to_ned, rot_from_quaternion
 from lander.telemetry import FlightMode, LandedState, Setpoint, Telemetry
 from lander.vehicle.base import VehicleError, VehicleFailure, VehicleTruth
 
@@ -105,6 +106,7 @@ class MavsdkVehicle:
         self._home: tuple[float, float, float] | None = None
         self._truth: VehicleTruth | None = None
         self._direct: MavlinkDirectAsync | None = None
+        self._attitudes: deque[tuple[float, Attitude]] = deque(maxlen=200)
 
     # ------------------------------------------------------------------ connection
     async def connect(self, timeout_s: float) -> None:
@@ -184,6 +186,12 @@ class MavsdkVehicle:
         self._attitude = Attitude(
             math.radians(e.roll_deg), math.radians(e.pitch_deg), math.radians(e.yaw_deg)
         )
+        self._attitudes.append((self._clock.now_s(), self._attitude))
+
+    def attitude_at(self, time_s: float) -> Attitude | None:
+        """The attitude when a frame was captured (interpolated), so tilt compensation uses the
+        tilt the camera had, not the one a few tens of milliseconds later."""
+        return attitude_at(self._attitudes, time_s)
 
     def _on_armed(self, armed: bool) -> None:
         self._armed = bool(armed)
