@@ -126,8 +126,8 @@ def bench_live_recording() -> None:
         return cpu / max(summary.ticks, 1), summary.ticks, summary.outcome
 
     with tempfile.TemporaryDirectory() as tmp:
-        plain_cpu, plain_ticks, plain_out = asyncio.run(fly(None))
-        rec_cpu, rec_ticks, rec_out = asyncio.run(fly(Path(tmp) / "live.mcap"))
+        plain_cpu, _, plain_out = asyncio.run(fly(None))
+        rec_cpu, _, rec_out = asyncio.run(fly(Path(tmp) / "live.mcap"))
     print(
         f"live flight on the fake PX4 (its physics and camera rendering in the same process), CPU per tick "
         f"with recording / without: {rec_cpu / plain_cpu:.3f}x ({plain_out}, {rec_out})"
