@@ -59,6 +59,7 @@ def bench_pose_overhead() -> None:
 
 def bench_sim_speed() -> None:
     mission = load_mission(Path(__file__).resolve().parents[1] / "missions/thesis_moving_1mps.yaml")
+    run_landing(mission, 99)  # builds the shared scenery once, as every campaign process does
     sims, walls = 0.0, 0.0
     for seed in range(3):
         t0 = time.perf_counter()

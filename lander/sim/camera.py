@@ -8,6 +8,7 @@ not rendered (the simulated camera is ideal; its intrinsics carry no distortion)
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -15,7 +16,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from lander.config import IntrinsicsConfig
+from lander.config import IntrinsicsConfig, PadConfig
 from lander.frames import CameraMount
 from lander.perception.layout import PadImage, PadLayout, render_pad
 
@@ -27,6 +28,7 @@ _GROUND_HALF_M = 40.0
 _GROUND_SCALE = 4  # ground rendered at 1/4 resolution
 _NOISE_SHIFT_ROWS = 48
 _NOISE_BANK = 8
+_SCENERY_SEED = 20211
 
 
 def rot_ned_pad(heading_rad: float) -> Mat:
@@ -53,6 +55,42 @@ class CameraPose:
     rot_ned_cam: Mat
 
 
+@functools.lru_cache(maxsize=4)
+def _roof_pyramid(pad_json: str, px_per_m: float, roof_size_m: tuple[float, float]) -> list[PadImage]:
+    """A mip pyramid of the roof: warping a big texture down to a few pixels aliases badly."""
+    layout = PadLayout.from_config(PadConfig.model_validate_json(pad_json))
+    textures = [PadRenderer.roof_texture(layout, px_per_m, roof_size_m)]
+    while textures[-1].px_per_m > 100.0:
+        t = textures[-1]
+        img = np.asarray(cv2.pyrDown(t.image), np.uint8)
+        # pyrDown keeps the parent's even pixels (child j is parent 2j): same origin, half scale.
+        textures.append(PadImage(img, t.px_per_m / 2.0, t.x_min_m, t.y_max_m))
+    return textures
+
+
+@functools.lru_cache(maxsize=1)
+def _ground_texture() -> NDArray[np.uint8]:
+    rng = np.random.default_rng(_SCENERY_SEED)
+    n = int(2 * _GROUND_HALF_M * _GROUND_PX_PER_M)
+    coarse = rng.uniform(60.0, 200.0, (n // 16, n // 16)).astype(np.float32)
+    base = cv2.resize(coarse, (n, n), interpolation=cv2.INTER_CUBIC)
+    fine = rng.normal(0.0, 18.0, (n, n)).astype(np.float32)
+    ground = np.clip(0.7 * base + fine + 30.0, 0, 255).astype(np.uint8)
+    return np.asarray(cv2.GaussianBlur(ground, (3, 3), 0), np.uint8)
+
+
+@functools.lru_cache(maxsize=4)
+def _noise_bank(
+    width: int, height: int, noise_std: float
+) -> list[tuple[NDArray[np.uint8], NDArray[np.uint8]]]:
+    rng = np.random.default_rng(_SCENERY_SEED + 1)
+    bank = []
+    for _ in range(_NOISE_BANK):
+        n = rng.normal(0.0, noise_std, (height + _NOISE_SHIFT_ROWS, width))
+        bank.append((np.clip(n, 0, 255).astype(np.uint8), np.clip(-n, 0, 255).astype(np.uint8)))
+    return bank
+
+
 class PadRenderer:
     """Renders grey camera frames of the robot roof, its pad and a textured ground."""
 
@@ -77,24 +115,15 @@ class PadRenderer:
             ]
         )
         self.mount = mount
-        rng = np.random.default_rng(seed)
-        # A mip pyramid of the roof: warping a big texture down to a few pixels aliases badly.
-        base = self._roof_texture(layout, pad_px_per_m, roof_size_m)
-        self.textures = [base]
-        while self.textures[-1].px_per_m > 100.0:
-            t = self.textures[-1]
-            img = np.asarray(cv2.pyrDown(t.image), np.uint8)
-            # pyrDown keeps the parent's even pixels (child j is parent 2j): same origin, half scale.
-            self.textures.append(PadImage(img, t.px_per_m / 2.0, t.x_min_m, t.y_max_m))
-        self.ground = self._ground_texture(rng) if ground_texture else None
-        self.noise: list[tuple[NDArray[np.uint8], NDArray[np.uint8]]] = []
-        if noise_std > 0.0:
-            for _ in range(_NOISE_BANK):
-                n = rng.normal(0.0, noise_std, (self.height + _NOISE_SHIFT_ROWS, self.width))
-                self.noise.append((np.clip(n, 0, 255).astype(np.uint8), np.clip(-n, 0, 255).astype(np.uint8)))
+        # The textures and the noise bank are scenery: built once per process and shared by every
+        # run (they cost ~0.2 s, a fifth of a whole simulated landing); the per-frame randomness
+        # (which noise, where) still comes from each run's own generator.
+        self.textures = _roof_pyramid(layout.config.model_dump_json(), pad_px_per_m, roof_size_m)
+        self.ground = _ground_texture() if ground_texture else None
+        self.noise = _noise_bank(self.width, self.height, noise_std) if noise_std > 0.0 else []
 
     @staticmethod
-    def _roof_texture(layout: PadLayout, px_per_m: float, roof_size_m: tuple[float, float]) -> PadImage:
+    def roof_texture(layout: PadLayout, px_per_m: float, roof_size_m: tuple[float, float]) -> PadImage:
         pad = render_pad(layout, px_per_m)
         x_min, x_max, y_min, y_max = layout.extent_m()
         cx, cy = (x_min + x_max) / 2.0, (y_min + y_max) / 2.0
@@ -109,14 +138,6 @@ class PadRenderer:
         ph, pw = pad.image.shape
         roof[v0 : v0 + ph, u0 : u0 + pw] = pad.image[: h - v0, : w - u0]
         return PadImage(roof, px_per_m, rx_min, ry_max)
-
-    def _ground_texture(self, rng: np.random.Generator) -> NDArray[np.uint8]:
-        n = int(2 * _GROUND_HALF_M * _GROUND_PX_PER_M)
-        coarse = rng.uniform(60.0, 200.0, (n // 16, n // 16)).astype(np.float32)
-        base = cv2.resize(coarse, (n, n), interpolation=cv2.INTER_CUBIC)
-        fine = rng.normal(0.0, 18.0, (n, n)).astype(np.float32)
-        ground = np.clip(0.7 * base + fine + 30.0, 0, 255).astype(np.uint8)
-        return np.asarray(cv2.GaussianBlur(ground, (3, 3), 0), np.uint8)
 
     def camera_pose(self, uav_position_ned_m: Vec, rot_ned_frd: Mat) -> CameraPose:
         position = uav_position_ned_m + rot_ned_frd @ np.asarray(self.mount.position_frd_m)
