@@ -276,7 +276,16 @@ class Flight:
         if m.sim is not None and m.sim.vehicle == "external":
             await vehicle.request_truth(m.camera.frame_rate_hz * 2)
         helpers.append(group.create_task(self._guard("telemetry", vehicle.run_telemetry())))
-        await vehicle.wait_ready(m.connection.ready_timeout_s)
+        # waiting for the autopilot can take a minute (ArduPilot's estimator): a signal ends it
+        ready = asyncio.create_task(vehicle.wait_ready(m.connection.ready_timeout_s))
+        stop = asyncio.create_task(self.stop_requested.wait())
+        done, _ = await asyncio.wait({ready, stop}, return_when=asyncio.FIRST_COMPLETED)
+        for task in (ready, stop):
+            if task not in done:
+                task.cancel()
+        if ready not in done:
+            return "interrupted", ExitCode.INTERRUPTED, "stopped by a signal before take-off"
+        ready.result()  # raises the vehicle's not-ready error
         source = await asyncio.to_thread(self._camera_source)  # renderer set-up takes ~0.2 s
         self.capture = CameraCapture(
             source,
@@ -298,6 +307,8 @@ class Flight:
     async def _take_off(self) -> None:
         vehicle = self.vehicle
         assert vehicle is not None
+        if self.stop_requested.is_set():
+            raise _Interrupted  # before arming: nothing to undo
         tel = vehicle.telemetry()
         in_air = tel is not None and tel.landed_state is LandedState.IN_AIR and tel.armed
         if not in_air:

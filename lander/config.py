@@ -276,6 +276,9 @@ class ControllerConfig(_Model):
     commit_radius_m: PositiveFloat = Field(0.10, description="thesis gate: horizontal alignment to commit")
     commit_speed_mps: Annotated[float, Field(gt=0.0, le=5.0)] = 1.2
     pad_radius_m: PositiveFloat = Field(0.10, description="predicted miss allowed at touchdown")
+    max_touchdown_speed_mps: PositiveFloat = Field(
+        0.35, description="predicted horizontal speed relative to the pad at touchdown allowed to commit"
+    )
     max_climb_speed_mps: Annotated[float, Field(gt=0.0, le=10.0)] = 2.0
     max_descent_speed_mps: Annotated[float, Field(gt=0.0, le=10.0)] = 2.0
     altitude_kp_per_s: PositiveFloat = 1.0

@@ -20,6 +20,7 @@ from lander.control.landing import (
     descent_cone_m,
     descent_speed_mps,
     predicted_miss_m,
+    predicted_touchdown_speed_mps,
     relative_lead_m,
 )
 from lander.control.pid import clamp
@@ -184,7 +185,9 @@ class LandingPipeline:
             aligned = err_h <= cone
             misaligned = err_h > _MISALIGN_HYSTERESIS * cone
             rel_v = est.velocity_ned_mps - vel
-            miss = predicted_miss_m(e, rel_v, height, c.commit_speed_mps)
+            accel = est.acceleration_ned_mps2
+            miss = predicted_miss_m(e, rel_v, height, c.commit_speed_mps, accel)
+            td_speed = predicted_touchdown_speed_mps(rel_v, height, c.commit_speed_mps, accel)
             offset = est.position_ned_m - pos
             err_now = float(math.hypot(offset[0], offset[1]))
             low = height <= c.commit_height_m
@@ -194,6 +197,7 @@ class LandingPipeline:
                 and fresh
                 and err_now <= c.commit_radius_m
                 and miss <= c.pad_radius_m
+                and td_speed <= c.max_touchdown_speed_mps
             )
             if phase is Phase.DESCEND and low and not commit_ok:
                 if self.low_misaligned_since_s is None:

@@ -51,11 +51,30 @@ def descent_speed_mps(cfg: ControllerConfig, height_m: float, search_height_m: f
     return cfg.descent_speed_far_mps + (cfg.descent_speed_near_mps - cfg.descent_speed_far_mps) * closeness
 
 
-def predicted_miss_m(error_m: Vec, relative_velocity_mps: Vec, height_m: float, descent_mps: float) -> float:
-    """Horizontal miss at touchdown if the relative motion stays as it is now."""
+def predicted_miss_m(
+    error_m: Vec,
+    relative_velocity_mps: Vec,
+    height_m: float,
+    descent_mps: float,
+    pad_accel_mps2: Vec | None = None,
+) -> float:
+    """Horizontal miss at touchdown if the relative motion stays as it is now (the pad's
+    acceleration, when known, carried on)."""
     t = max(height_m, 0.0) / max(descent_mps, 1e-3)
     miss = error_m + relative_velocity_mps * t
+    if pad_accel_mps2 is not None:
+        miss = miss + 0.5 * pad_accel_mps2 * t * t
     return float(math.hypot(miss[0], miss[1]))
+
+
+def predicted_touchdown_speed_mps(
+    relative_velocity_mps: Vec, height_m: float, descent_mps: float, pad_accel_mps2: Vec | None = None
+) -> float:
+    """Horizontal speed of the pad relative to the vehicle at touchdown: a robot that brakes or
+    pulls away during the committed descent turns a centred touchdown into a skid."""
+    t = max(height_m, 0.0) / max(descent_mps, 1e-3)
+    v = relative_velocity_mps if pad_accel_mps2 is None else relative_velocity_mps + pad_accel_mps2 * t
+    return float(math.hypot(v[0], v[1]))
 
 
 def relative_lead_m(
