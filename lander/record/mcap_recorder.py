@@ -435,7 +435,11 @@ class McapRecorder:
                 "time_s": t,
                 "telemetry": telemetry_to_json(inputs.telemetry),
                 "frame_sequence": frame_sequence,
-                "frame": None if inputs.frame is None else frame_result_to_json(inputs.frame),
+                # the perception result itself is on /perception/detection under this sequence;
+                # embedded only when a tick's frame has no sequence (never, from lander's loops)
+                "frame": None
+                if inputs.frame is None or frame_sequence is not None
+                else frame_result_to_json(inputs.frame),
                 "setpoint": setpoint_to_json(output.setpoint),
                 "command": output.command.value,
                 "phase": output.phase.value,

@@ -99,6 +99,7 @@ def replay(log: FlightLog, mission: MissionConfig | None = None, source: str = "
     perceived: dict[int, FrameResult] = {}
     if source == "frames":
         perceived, reprocessed, missing = _reperceive(log, mission)
+    recorded = {int(d["sequence"]): d for d in log.topic("/perception/detection")}
     pipeline = LandingPipeline(mission, start_time_s=log.start_time_s)
     diverged = 0
     max_diff = 0.0
@@ -111,6 +112,10 @@ def replay(log: FlightLog, mission: MissionConfig | None = None, source: str = "
             frame = perceived[int(seq)]
         elif tick.get("frame") is not None:
             frame = frame_result_from_json(tick["frame"])
+        elif seq is not None:
+            if int(seq) not in recorded:
+                raise LogError(f"{log.path}: tick {tick['seq']} used frame {seq}, which is not in the log")
+            frame = frame_result_from_json(recorded[int(seq)])
         out = pipeline.step(TickInputs(float(tick["time_s"]), telemetry_from_json(tick["telemetry"]), frame))
         recorded_sp = setpoint_from_json(tick["setpoint"])
         diff = _setpoint_diff(out.setpoint, recorded_sp)

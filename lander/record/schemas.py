@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 from typing import Any
 
-FORMAT_VERSION = "1"  # bump when a replay-critical record changes shape
+FORMAT_VERSION = "2"  # bump when a replay-critical record changes shape
 
 _TIME: dict[str, Any] = {
     "type": "object",
