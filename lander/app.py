@@ -222,6 +222,11 @@ class Flight:
     async def _run(self) -> FlightSummary:
         m = self.mission
         url = m.connection.url
+        if m.camera.source == "sim" and m.sim is None:
+            # a mission that cannot see must not take off: say so before touching the vehicle
+            message = "camera.source is 'sim' but the mission has no `sim:` section: set a camera source"
+            log.error("camera", message=message)
+            return self._summary("camera_error", int(ExitCode.CAMERA), message)
         helpers: list[asyncio.Task[None]] = []
         outcome, code, message = "aborted", ExitCode.NOT_LANDED, ""
         try:

@@ -165,7 +165,10 @@ def test_camera_freeze_holds_then_searches_again() -> None:
 def test_no_autopilot_is_a_clear_vehicle_error(url: str) -> None:
     mission = MissionConfig()
     mission = mission.model_copy(
-        update={"connection": mission.connection.model_copy(update={"url": url, "ready_timeout_s": 2.0})}
+        update={
+            "connection": mission.connection.model_copy(update={"url": url, "ready_timeout_s": 2.0}),
+            "camera": mission.camera.model_copy(update={"source": "0"}),
+        }
     )
     summary = asyncio.run(Flight(mission).run())
     assert summary.outcome == "vehicle_error"
@@ -260,3 +263,10 @@ def test_sigint_is_a_safe_stop_that_finishes_the_log(tmp_path: Path) -> None:
     log = read_log(path)
     assert log.truncated is None  # finished properly, summary and all
     assert "interrupted" in out
+
+
+def test_a_simulated_camera_without_a_simulation_is_refused_before_connecting() -> None:
+    summary = asyncio.run(Flight(MissionConfig()).run())
+    assert summary.outcome == "camera_error"
+    assert summary.exit_code == ExitCode.CAMERA
+    assert "no `sim:` section" in summary.message
