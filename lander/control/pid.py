@@ -24,7 +24,8 @@ def clamp(value: float, low: float, high: float) -> float:
 def limit_norm(x: float, y: float, limit: float) -> tuple[float, float, bool]:
     n = math.hypot(x, y)
     if n > limit > 0.0:
-        return x * limit / n, y * limit / n, True
+        scale = limit / n  # divide first: x * limit overflows for huge x
+        return x * scale, y * scale, True
     return x, y, False
 
 
