@@ -123,7 +123,7 @@ class FlightSummary:
         return out
 
 
-def _free_udp_port() -> int:
+def free_udp_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
@@ -162,9 +162,7 @@ class Flight:
         self._frames = 0
         self._detections = 0
         self._ticks = 0
-        self._offboard = False
         self._disarm_requested_s: float | None = None
-        self._handed_over = False
         self._in_control = False  # armed by us, or in offboard: a stop must hand over
 
     # ------------------------------------------------------------------ set-up
@@ -174,7 +172,7 @@ class Flight:
     async def _start_fake(self) -> str:
         from lander.sim.mavlink_vehicle import FakeVehicle
 
-        port = _free_udp_port()
+        port = free_udp_port()
         self.fake = FakeVehicle(self.mission, ("127.0.0.1", port))
         await self.fake.start()
         return f"udpin://127.0.0.1:{port}"
@@ -338,7 +336,6 @@ class Flight:
         tel = vehicle.telemetry()
         yaw_deg = math.degrees(tel.attitude.yaw_rad) if tel and math.isfinite(tel.attitude.yaw_rad) else 0.0
         await vehicle.start_offboard(Setpoint((0.0, 0.0, 0.0), yaw_deg))
-        self._offboard = True
         self._in_control = True
         log.info("offboard started")
 
@@ -464,7 +461,6 @@ class Flight:
                 self._disarm_requested_s = now
                 try:
                     await vehicle.disarm()
-                    self._offboard = False
                     self._in_control = False
                 except VehicleError as exc:
                     log.warning("disarm refused; retrying", error=exc.message)
@@ -523,7 +519,7 @@ class Flight:
             "link lost: no telemetry; the autopilot's own failsafe has the vehicle",
             timeout_s=m.connection.link_timeout_s,
         )
-        self._offboard = False  # setpoints are not getting through; the autopilot leaves offboard itself
+        # setpoints are not getting through; the autopilot leaves offboard itself
         self._in_control = False
         deadline = self.clock.now_s() + m.connection.link_grace_s
         while self.clock.now_s() < deadline:
@@ -550,11 +546,9 @@ class Flight:
     async def _safe_stop(self, why: str) -> None:
         """Out of offboard into the autopilot's land or hold, unless the pilot has control."""
         vehicle = self.vehicle
-        if self._handed_over or vehicle is None or vehicle.released or not self._in_control:
+        if vehicle is None or vehicle.released or not self._in_control:
             return
-        self._handed_over = True
-        self._offboard = False
-        self._in_control = False
+        self._in_control = False  # once: the hand-over is not repeated
         log.warning("safe stop", reason=why, action=self.mission.fsm.abort_action.value)
         await self._command_abort_action()
 

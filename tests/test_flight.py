@@ -15,7 +15,7 @@ from typing import Any
 import pytest
 from mcap.reader import make_reader
 
-from lander.app import ExitCode, Flight, FlightSummary
+from lander.app import ExitCode, Flight, FlightSummary, free_udp_port
 from lander.config import MissionConfig, load_mission
 from lander.fsm import Phase
 from lander.record.mcap_recorder import McapRecorder
@@ -182,7 +182,7 @@ def test_virtual_camera_against_an_external_autopilot_uses_its_truth() -> None:
 
     base = _mission("sim-stationary.yaml")
     assert base.sim is not None
-    port = _free_port()
+    port = free_udp_port()
     mission = base.model_copy(
         update={
             "sim": base.sim.model_copy(update={"vehicle": "external"}),
@@ -206,14 +206,6 @@ def test_virtual_camera_against_an_external_autopilot_uses_its_truth() -> None:
     assert flight.external.used_truth > 0  # rendered from HIL_STATE_QUATERNION, not the estimate
     assert summary.outcome == "landed", summary.lines()
     assert summary.exit_code == 0
-
-
-def _free_port() -> int:
-    import socket
-
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def test_a_camera_that_cannot_open_is_a_clear_camera_error() -> None:

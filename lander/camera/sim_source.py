@@ -17,11 +17,8 @@ from numpy.typing import NDArray
 from lander.camera.base import Frame
 from lander.clock import Clock
 from lander.config import MissionConfig
-from lander.perception.frame import Perception
 from lander.sim.camera import CameraView, PadRenderer
 from lander.sim.lockstep import render_view
-
-_ROOF_SIZE_M = (0.7, 0.9)
 
 
 class SimCameraSource:
@@ -39,16 +36,7 @@ class SimCameraSource:
         self._view = view
         self._sim_time_s = sim_time_s
         self._clock = clock
-        perception = Perception(mission)
-        self._renderer = PadRenderer(
-            mission.camera.intrinsics,
-            perception.mount,
-            perception.layout,
-            seed=seed + 7,
-            noise_std=self._sim.camera.noise_std,
-            ground_texture=self._sim.camera.ground_texture,
-            roof_size_m=_ROOF_SIZE_M,
-        )
+        self._renderer = PadRenderer.for_mission(mission, seed + 7)
         self._rng = np.random.default_rng(seed + 11)
         self.frame_period_s = 1.0 / mission.camera.frame_rate_hz
         self._next_s: float | None = None

@@ -94,10 +94,6 @@ class TargetFilter:
         self.rejects_in_row = 0
         self._yaw_rad: float | None = None
 
-    @property
-    def initialized(self) -> bool:
-        return self.x is not None
-
     def reset(self) -> None:
         self.x = None
         self.rejects_in_row = 0

@@ -18,7 +18,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lander.config import MissionConfig, SimConfig
-from lander.perception.frame import Perception
 from lander.sim.lockstep import World
 from lander.telemetry import FlightMode, Telemetry
 
@@ -90,8 +89,7 @@ class FakePx4:
             raise ValueError("the fake autopilot needs the mission's `sim:` section")
         self.sim: SimConfig = mission.sim
         self.cfg = mission.sim.autopilot
-        perception = Perception(mission)
-        self.world = World(mission, mission.sim, self.sim.seed if seed is None else seed, perception)
+        self.world = World(mission, mission.sim, self.sim.seed if seed is None else seed)
         self.world.flight_mode = FlightMode.HOLD
         q = self.world.quad.state
         q.armed = False
@@ -100,7 +98,6 @@ class FakePx4:
         self.setpoint_ned_mps: Vec = np.zeros(3)
         self.setpoint_yaw_rad = q.yaw_rad
         self.last_setpoint_s: float | None = None
-        self.setpoints_received = 0
         self.hold_target_ned_m: Vec = q.position_ned_m.copy()
         self.takeoff_target_d_m = 0.0
         self.failsafe_since_s: float | None = None
@@ -204,7 +201,6 @@ class FakePx4:
         if yaw_rad is not None and math.isfinite(yaw_rad):
             self.setpoint_yaw_rad = yaw_rad
         self.last_setpoint_s = self.time_s
-        self.setpoints_received += 1
 
     def _setpoints_streaming(self) -> bool:
         return (

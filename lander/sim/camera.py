@@ -16,7 +16,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from lander.config import IntrinsicsConfig, PadConfig
+from lander.config import IntrinsicsConfig, MissionConfig, PadConfig
 from lander.frames import CameraMount
 from lander.perception.layout import PadImage, PadLayout, render_pad
 
@@ -26,6 +26,7 @@ Mat = NDArray[np.float64]
 _GROUND_PX_PER_M = 20.0
 _GROUND_HALF_M = 40.0
 _GROUND_SCALE = 4  # ground rendered at 1/4 resolution
+ROOF_SIZE_M = (0.7, 0.9)  # the robot's roof: width (robot right) × length (robot forward)
 _NOISE_SHIFT_ROWS = 48
 _NOISE_BANK = 8
 _SCENERY_SEED = 20211
@@ -138,6 +139,21 @@ class PadRenderer:
         ph, pw = pad.image.shape
         roof[v0 : v0 + ph, u0 : u0 + pw] = pad.image[: h - v0, : w - u0]
         return PadImage(roof, px_per_m, rx_min, ry_max)
+
+    @classmethod
+    def for_mission(cls, mission: MissionConfig, seed: int) -> PadRenderer:
+        """The renderer of a mission's camera, pad and simulated sensor (needs ``mission.sim``)."""
+        assert mission.sim is not None
+        mount = mission.camera.mount
+        return cls(
+            mission.camera.intrinsics,
+            CameraMount.from_config(mount.position_frd_m, mount.tilt_rpy_deg),
+            PadLayout.from_config(mission.pad),
+            seed=seed,
+            noise_std=mission.sim.camera.noise_std,
+            ground_texture=mission.sim.camera.ground_texture,
+            roof_size_m=ROOF_SIZE_M,
+        )
 
     def camera_pose(self, uav_position_ned_m: Vec, rot_ned_frd: Mat) -> CameraPose:
         position = uav_position_ned_m + rot_ned_frd @ np.asarray(self.mount.position_frd_m)

@@ -22,7 +22,7 @@ from lander.fsm import TERMINAL, Phase, Transition
 from lander.perception.frame import FrameResult, Perception, TrackingPerception
 from lander.pipeline import LandingPipeline, TickInputs, TickOutput
 from lander.record.base import Recorder, TickTimings
-from lander.sim.camera import CameraView, PadRenderer
+from lander.sim.camera import ROOF_SIZE_M, CameraView, PadRenderer
 from lander.sim.quadrotor import Quadrotor, QuadState
 from lander.sim.robot import GroundRobot
 from lander.telemetry import Command, FlightMode, LandedState, Telemetry
@@ -31,7 +31,6 @@ Vec = NDArray[np.float64]
 
 _MIN_TICK_RATE_HZ = 20.0
 _AUTOPILOT_LAND_MPS = 0.7
-_ROOF_SIZE_M = (0.7, 0.9)  # width (robot right) × length (robot forward)
 
 
 @dataclass(frozen=True, slots=True)
@@ -75,7 +74,7 @@ class RunResult:
 class World:
     """True states of both vehicles, the wind, and the sensors' noise processes."""
 
-    def __init__(self, mission: MissionConfig, sim: SimConfig, seed: int, perception: Perception) -> None:
+    def __init__(self, mission: MissionConfig, sim: SimConfig, seed: int) -> None:
         self.mission = mission
         self.sim = sim
         self.rng = np.random.default_rng(seed)
@@ -87,15 +86,7 @@ class World:
             sim.uav, QuadState(start, np.zeros(3), math.radians(sim.uav.start_yaw_deg), on_ground=on_ground)
         )
         self.robot = GroundRobot(sim.ugv)
-        self.renderer = PadRenderer(
-            mission.camera.intrinsics,
-            perception.mount,
-            perception.layout,
-            seed=seed,
-            noise_std=sim.camera.noise_std,
-            ground_texture=sim.camera.ground_texture,
-            roof_size_m=_ROOF_SIZE_M,
-        )
+        self.renderer = PadRenderer.for_mission(mission, seed)
         self.gust = np.zeros(3)
         self.drift = np.zeros(3)
         self.battery = 1.0
@@ -116,7 +107,7 @@ class World:
         c, s = math.cos(self.robot.heading_rad), math.sin(self.robot.heading_rad)
         fwd = c * rel[0] + s * rel[1]
         right = -s * rel[0] + c * rel[1]
-        if abs(right) <= _ROOF_SIZE_M[0] / 2 and abs(fwd) <= _ROOF_SIZE_M[1] / 2:
+        if abs(right) <= ROOF_SIZE_M[0] / 2 and abs(fwd) <= ROOF_SIZE_M[1] / 2:
             return -self.sim.ugv.roof_height_m, True
         return 0.0, False
 
@@ -241,7 +232,7 @@ def run_landing(
     seed = sim.seed if seed is None else seed
     perception = Perception(mission)
     tracker = TrackingPerception(perception)
-    world = World(mission, sim, seed, perception)
+    world = World(mission, sim, seed)
     pipeline = LandingPipeline(mission, start_time_s=0.0)
 
     dt = 1.0 / sim.physics_rate_hz

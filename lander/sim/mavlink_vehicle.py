@@ -58,6 +58,25 @@ _DEFAULT_RATES_HZ: dict[int, float] = {
     mavlink.MAVLINK_MSG_ID_HIL_STATE_QUATERNION: 0.0,  # only when asked (PX4 SIH sends it so)
 }
 _YAW_IGNORE = 1 << 10
+# The PX4 parameters the fake answers to, and the SimAutopilotConfig field each one is.
+_PARAMS = {
+    "MIS_TAKEOFF_ALT": "takeoff_altitude_m",
+    "MPC_LAND_SPEED": "land_speed_mps",
+    "MPC_TKO_SPEED": "takeoff_speed_mps",
+    "COM_DISARM_LAND": "disarm_after_land_s",
+    "COM_OF_LOSS_T": "offboard_loss_timeout_s",
+    "MPC_XY_VEL_MAX": "max_speed_mps",
+}
+# Messages that carry the (noisy) estimate: the estimate is sampled when one of them is due.
+_ESTIMATE_MESSAGES = frozenset(
+    {
+        mavlink.MAVLINK_MSG_ID_ATTITUDE,
+        mavlink.MAVLINK_MSG_ID_ATTITUDE_QUATERNION,
+        mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
+        mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
+        mavlink.MAVLINK_MSG_ID_GPS_RAW_INT,
+    }
+)
 
 
 def _int(value: float) -> int:
@@ -94,7 +113,6 @@ class FakeVehicle(asyncio.DatagramProtocol):
     def __init__(self, mission: MissionConfig, peer: tuple[str, int], seed: int | None = None) -> None:
         self.px4 = FakePx4(mission, seed)
         self.lock = threading.Lock()
-        self.cfg = self.px4.cfg
         self._peer = peer
         self._sink = _Sink()
         self._sink.muted = self.px4.link_down
@@ -126,9 +144,6 @@ class FakeVehicle(asyncio.DatagramProtocol):
     @property
     def sim_time_s(self) -> float:
         return self.px4.time_s
-
-    def monotonic_of(self, sim_time_s: float) -> float:
-        return self._t0_monotonic + sim_time_s
 
     def camera_view(self) -> CameraView:
         with self.lock:
@@ -251,15 +266,7 @@ class FakeVehicle(asyncio.DatagramProtocol):
 
     # ------------------------------------------------------------------ parameters
     def _params(self) -> dict[str, float]:
-        c = self.cfg
-        return {
-            "MIS_TAKEOFF_ALT": c.takeoff_altitude_m,
-            "MPC_LAND_SPEED": c.land_speed_mps,
-            "MPC_TKO_SPEED": c.takeoff_speed_mps,
-            "COM_DISARM_LAND": c.disarm_after_land_s,
-            "COM_OF_LOSS_T": c.offboard_loss_timeout_s,
-            "MPC_XY_VEL_MAX": c.max_speed_mps,
-        }
+        return {name: float(getattr(self.px4.cfg, field)) for name, field in _PARAMS.items()}
 
     def _param_value(self, raw_id: bytes | str) -> None:
         name = raw_id.decode() if isinstance(raw_id, bytes) else raw_id
@@ -277,38 +284,33 @@ class FakeVehicle(asyncio.DatagramProtocol):
 
     def _param_set(self, raw_id: bytes | str, value: float) -> None:
         name = (raw_id.decode() if isinstance(raw_id, bytes) else raw_id).rstrip("\x00")
-        fields = {
-            "MIS_TAKEOFF_ALT": "takeoff_altitude_m",
-            "MPC_LAND_SPEED": "land_speed_mps",
-            "MPC_TKO_SPEED": "takeoff_speed_mps",
-            "COM_DISARM_LAND": "disarm_after_land_s",
-            "COM_OF_LOSS_T": "offboard_loss_timeout_s",
-            "MPC_XY_VEL_MAX": "max_speed_mps",
-        }
-        if name in fields and math.isfinite(value) and value > 0:
-            self.cfg = self.cfg.model_copy(update={fields[name]: float(value)})
-            self.px4.cfg = self.cfg
+        if name in _PARAMS and math.isfinite(value) and value > 0:
+            self.px4.cfg = self.px4.cfg.model_copy(update={_PARAMS[name]: float(value)})
         self._param_value(name)
 
     # ------------------------------------------------------------------ sending
     def _stream(self) -> None:
         now = self.px4.time_s
         with self.lock:
-            self.px4.sample_telemetry()
-            for msg_id, rate in self._rates_hz.items():
-                if rate <= 0.0:
-                    continue
-                due = self._next_send_s.get(msg_id, 0.0)
-                if now + 1e-9 >= due:
-                    self._send(msg_id)
-                    self._next_send_s[msg_id] = max(due + 1.0 / rate, now)
+            due = [
+                msg_id
+                for msg_id, rate in self._rates_hz.items()
+                if rate > 0.0 and now + 1e-9 >= self._next_send_s.get(msg_id, 0.0)
+            ]
+            if any(msg_id in _ESTIMATE_MESSAGES for msg_id in due):
+                self.px4.sample_telemetry()
+            for msg_id in due:
+                self._send(msg_id)
+                self._next_send_s[msg_id] = max(
+                    self._next_send_s.get(msg_id, 0.0) + 1.0 / self._rates_hz[msg_id], now
+                )
 
     def _send(self, msg_id: int) -> bool:
         px4 = self.px4
         tel = px4.telemetry_state
         boot_ms = int(px4.time_s * 1000) & 0xFFFFFFFF
         mav = self._mav
-        origin = self.cfg.origin_lat_lon_alt
+        origin = self.px4.cfg.origin_lat_lon_alt
         if msg_id == mavlink.MAVLINK_MSG_ID_HEARTBEAT:
             base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED
             if px4.armed:
@@ -405,7 +407,9 @@ class FakeVehicle(asyncio.DatagramProtocol):
         roll, pitch = q.tilt()
         w, x, y, z = quaternion_from_rpy(roll, pitch, q.yaw_rad)
         p = q.position_ned_m
-        lat, lon, alt = ned_to_geodetic((float(p[0]), float(p[1]), float(p[2])), self.cfg.origin_lat_lon_alt)
+        lat, lon, alt = ned_to_geodetic(
+            (float(p[0]), float(p[1]), float(p[2])), self.px4.cfg.origin_lat_lon_alt
+        )
         v = q.velocity_ned_mps
         self._mav.hil_state_quaternion_send(
             int(self.px4.time_s * 1e6),

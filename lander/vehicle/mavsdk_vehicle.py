@@ -101,7 +101,6 @@ class MavsdkVehicle:
         self._offboard_active = False
         self._expected_modes: set[FlightMode] = set()
         self._released = False
-        self.on_release: Callable[[FlightMode], None] | None = None
         self.setpoints_sent = 0
         self._home: tuple[float, float, float] | None = None
         self._truth: VehicleTruth | None = None
@@ -277,8 +276,6 @@ class MavsdkVehicle:
             log.warning(
                 "offboard left without our request: a pilot took over; commanding stops", mode=new.value
             )
-            if self.on_release is not None:
-                self.on_release(new)
 
     def telemetry(self) -> Telemetry | None:
         if self._position is None or self._velocity is None or self._position_s is None:
@@ -376,7 +373,7 @@ class MavsdkVehicle:
             return False
         return await self._send(setpoint)
 
-    async def _leave_offboard(self, expected: set[FlightMode]) -> None:
+    def _leave_offboard(self, expected: set[FlightMode]) -> None:
         self._expected_modes |= expected
         self._offboard_active = False
 
@@ -385,24 +382,24 @@ class MavsdkVehicle:
         if self._released:
             return
         # PX4 goes to HOLD, ArduPilot to BRAKE (OTHER to us): both are ours.
-        await self._leave_offboard({FlightMode.HOLD, FlightMode.OTHER})
+        self._leave_offboard({FlightMode.HOLD, FlightMode.OTHER})
         await self._call(VehicleFailure.COMMAND_FAILED, "offboard stop failed", self._offboard.stop())
 
     async def land(self) -> None:
         assert self._action is not None
         if self._released:
             return
-        await self._leave_offboard({FlightMode.LAND, FlightMode.HOLD, FlightMode.OTHER})
+        self._leave_offboard({FlightMode.LAND, FlightMode.HOLD, FlightMode.OTHER})
         await self._call(VehicleFailure.COMMAND_FAILED, "land refused", self._action.land())
 
     async def hold(self) -> None:
         assert self._action is not None
         if self._released:
             return
-        await self._leave_offboard({FlightMode.HOLD, FlightMode.OTHER})
+        self._leave_offboard({FlightMode.HOLD, FlightMode.OTHER})
         await self._call(VehicleFailure.COMMAND_FAILED, "hold refused", self._action.hold())
 
     async def disarm(self) -> None:
         assert self._action is not None
-        await self._leave_offboard({FlightMode.HOLD, FlightMode.OTHER, FlightMode.LAND})
+        self._leave_offboard({FlightMode.HOLD, FlightMode.OTHER, FlightMode.LAND})
         await self._call(VehicleFailure.COMMAND_FAILED, "disarm refused", self._action.disarm())
