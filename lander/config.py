@@ -191,12 +191,13 @@ class PerceptionConfig(_Model):
     min_marker_perimeter_rate: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.02
     corner_refinement: Literal["none", "subpix", "contour", "edges"] = Field(
         "edges",
-        description="`edges`: our edge-profile fit (most accurate); `contour`: OpenCV's line fit inside "
-        "detectMarkers plus `corner_bias_px` (~0.2 ms less per frame, worse far outliers)",
+        description="`edges`: `contour`, then our edge-profile fit from those corners (most accurate); "
+        "`contour`: OpenCV's line fit inside detectMarkers plus `corner_bias_px` (~0.15 ms less per frame)",
     )
     corner_bias_px: Annotated[float, Field(ge=0.0, le=2.0)] = Field(
-        0.5,
-        description="outward correction of OpenCV's corners (they sit inside the square); not for `edges`",
+        0.4,
+        description="outward correction of OpenCV's corners (they sit inside the square); "
+        "`edges` starts from the corrected corners",
     )
     polygon_approx_rate: Annotated[float, Field(gt=0.0, le=0.2)] = Field(
         0.05,

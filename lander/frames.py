@@ -47,8 +47,20 @@ def rot_z(angle_rad: float) -> Mat:
 
 
 def rot_from_rpy(roll_rad: float, pitch_rad: float, yaw_rad: float) -> Mat:
-    """ZYX (yaw, then pitch, then roll) rotation: body→parent for aerospace Euler angles."""
-    return rot_z(yaw_rad) @ rot_y(pitch_rad) @ rot_x(roll_rad)
+    """ZYX (yaw, then pitch, then roll) rotation: body→parent for aerospace Euler angles.
+
+    Written out (= rot_z(yaw) @ rot_y(pitch) @ rot_x(roll)): it runs once per frame and per tick.
+    """
+    cr, sr = math.cos(roll_rad), math.sin(roll_rad)
+    cp, sp = math.cos(pitch_rad), math.sin(pitch_rad)
+    cy, sy = math.cos(yaw_rad), math.sin(yaw_rad)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
 
 
 def rpy_from_rot(rot: Mat) -> tuple[float, float, float]:
@@ -144,7 +156,7 @@ class CameraMount:
         return CameraMount(position_frd_m, rot_from_rpy(r, p, y) @ ROT_FRD_CAM_DOWN)
 
     def point_cam_to_frd(self, p_cam: Vec) -> Vec:
-        return np.asarray(self.rot_frd_cam @ p_cam + np.asarray(self.position_frd_m), np.float64)
+        return np.asarray(self.rot_frd_cam @ p_cam + self.position_frd_m, np.float64)
 
     def point_frd_to_cam(self, p_frd: Vec) -> Vec:
         return np.asarray(self.rot_frd_cam.T @ (p_frd - np.asarray(self.position_frd_m)), np.float64)
@@ -172,6 +184,22 @@ FRD_FORWARD: Vec = np.array([1.0, 0.0, 0.0])
 FRD_RIGHT: Vec = np.array([0.0, 1.0, 0.0])
 NED_NORTH: Vec = np.array([1.0, 0.0, 0.0])
 NED_EAST: Vec = np.array([0.0, 1.0, 0.0])
+
+_YAW_AXES = tuple(
+    (f.tolist(), r.tolist())
+    for f, r in ((CAM_FORWARD, CAM_RIGHT), (FRD_FORWARD, FRD_RIGHT), (NED_NORTH, NED_EAST))
+)
+
+
+def pad_yaws_deg(pad_y_cam_frd_ned: Mat) -> tuple[float, float, float]:
+    """The pad's yaw in camera, body and NED from its +y axis in each (rows, in that order).
+
+    Same convention as :func:`pad_yaw_deg`; one call per frame instead of three array round trips.
+    """
+    yaws = []
+    for (x, y, z), (f, r) in zip(pad_y_cam_frd_ned.tolist(), _YAW_AXES, strict=True):
+        yaws.append(math.degrees(math.atan2(x * r[0] + y * r[1] + z * r[2], x * f[0] + y * f[1] + z * f[2])))
+    return yaws[0], yaws[1], yaws[2]
 
 
 def attitude_at(samples: Sequence[tuple[float, Attitude]], time_s: float) -> Attitude | None:

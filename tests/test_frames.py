@@ -10,6 +10,9 @@ from lander.frames import (
     point_frd_to_ned_offset,
     rot_from_quaternion,
     rot_from_rpy,
+    rot_x,
+    rot_y,
+    rot_z,
     rpy_from_rot,
 )
 
@@ -33,6 +36,13 @@ def test_tilted_vehicle_gets_true_ned_offset() -> None:
     offset_frd = att.rot_ned_frd().T @ offset_ned
     assert abs(offset_frd[0]) > 0.5  # the camera sees it displaced
     assert np.allclose(point_frd_to_ned_offset(offset_frd, att), offset_ned)
+
+
+def test_written_out_rotation_is_yaw_pitch_roll() -> None:
+    rng = np.random.default_rng(1)
+    for roll, pitch, yaw in rng.uniform(-math.pi, math.pi, (50, 3)):
+        product = rot_z(yaw) @ rot_y(pitch) @ rot_x(roll)
+        assert np.allclose(rot_from_rpy(roll, pitch, yaw), product, atol=1e-12)
 
 
 def test_euler_and_quaternion_agree() -> None:

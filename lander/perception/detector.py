@@ -2,16 +2,17 @@
 
 Choices (measured in docs/perception.md): a single 15 px adaptive-threshold window instead of
 OpenCV's 3..23 px sweep (same reach, far less time), a dictionary holding only the pad's codes (no
-foreign ids), and our own edge-fit corner refinement: OpenCV's contour corners sit about half a
-pixel inside the black square, a bias that is 6 % of a 16 px marker's size (so 6 % of range at 8 m),
-and its ``cornerSubPix`` window cannot shrink to such small markers without snapping to inner bits.
-Fitting a line to each edge's half-contrast crossings and intersecting them is unbiased.
+foreign ids), and sub-pixel corners in two steps.  OpenCV's contour-fitted corners sit inside the
+black square by an amount that varies with blur (±0.2 px around 0.4 px: a 3 % range error on a
+16 px marker at 8 m), so they are moved out by ``corner_bias_px`` and then our edge fit, centred
+on the edge by that first step, measures each edge from its intensity profiles.  ``cornerSubPix``
+cannot shrink its window to such small markers without snapping to the inner bits.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -24,8 +25,12 @@ _REFINEMENT = {
     "none": cv2.aruco.CORNER_REFINE_NONE,
     "subpix": cv2.aruco.CORNER_REFINE_SUBPIX,
     "contour": cv2.aruco.CORNER_REFINE_CONTOUR,
-    "edges": cv2.aruco.CORNER_REFINE_NONE,  # ours, after detection
+    "edges": cv2.aruco.CORNER_REFINE_CONTOUR,  # then ours, from those corners
 }
+
+
+_NEXT = [1, 2, 3, 0]  # corner i's successor and predecessor around a quad
+_PREV = [3, 0, 1, 2]
 
 
 @dataclass(frozen=True, slots=True)
@@ -34,12 +39,11 @@ class MarkerDetection:
 
     id: int
     corners_px: NDArray[np.float64]  # 4×2
-    side_px: float = field(init=False)
+    side_px: float = -1.0  # computed from the corners unless the detector already has it
 
     def __post_init__(self) -> None:
-        c = self.corners_px
-        d = c[[1, 2, 3, 0]] - c
-        object.__setattr__(self, "side_px", float(np.mean(np.sqrt(np.sum(d * d, axis=1)))))
+        if self.side_px < 0.0:
+            object.__setattr__(self, "side_px", _mean_side(self.corners_px.tolist()))
 
 
 def detector_parameters(cfg: PerceptionConfig) -> cv2.aruco.DetectorParameters:
@@ -57,10 +61,20 @@ def detector_parameters(cfg: PerceptionConfig) -> cv2.aruco.DetectorParameters:
     return params
 
 
-_PROFILE_SAMPLES = 13
-_SAMPLES_PER_EDGE = 16
-_NEXT = [1, 2, 3, 0]
-_PREV = [3, 0, 1, 2]
+_ACROSS = 7  # samples across an edge (7 and 13 measured alike)
+_ALONG = 8  # profiles along an edge (8 and 16 measured alike)
+_S = np.linspace(0.12, 0.88, _ALONG)  # along the edge, clear of the corners
+_U = np.linspace(-1.0, 1.0, _ACROSS)  # across it, in units of the reach
+_ALONG_GRID = np.repeat(_S, _ACROSS)[:, None]
+_ACROSS_GRID = np.tile(_U, _ALONG)[:, None]
+_TRAPEZOID = np.ones(_ACROSS)
+_TRAPEZOID[[0, -1]] = 0.5
+# One product per profile: its inside level, its outside level (each averaged over the edge), area.
+_PROFILE_WEIGHTS = np.stack(
+    [np.eye(_ACROSS)[0] / _ALONG, np.eye(_ACROSS)[-1] / _ALONG, _TRAPEZOID], axis=1
+).astype(np.float32)
+_LINE_FIT = np.linalg.pinv(np.stack([np.ones(_ALONG), _S], axis=1)).T  # offset(s) = a + b·s
+_RIGHT_NORMAL = np.array([1.0, -1.0])
 
 
 def refine_corners_by_edges(
@@ -68,98 +82,45 @@ def refine_corners_by_edges(
 ) -> NDArray[np.float64]:
     """Sub-pixel corners from straight lines fitted to the four edges of each black square.
 
-    ``corners`` is N×4×2 (N markers, or one 4×2 marker).  Along each edge, intensity is sampled
-    across it (within ±0.45 of a marker cell, so neither the inner bits nor the neighbouring paper
-    are reached); the half-contrast crossing of each profile is an edge point; a least-squares line
-    through those points per edge, intersected with its neighbour, gives the corner.  A marker keeps
+    ``corners`` is N×4×2, already close (OpenCV's contour corners moved out by the configured
+    bias): each profile is centred on the edge, which is what makes it unbiased.  Along each edge
+    intensity is sampled across it within ±0.45 of a marker cell, so neither the inner bits nor
+    the neighbouring paper are reached.  The edge offset comes from each profile's area (below);
+    a least-squares line per edge, intersected with its neighbour, gives the corner.  A marker keeps
     its input corners where an edge lacks contrast or the fit wanders.  All markers go through one
-    ``remap`` and array arithmetic only: the per-marker Python loop cost more than detection.
+    ``remap`` and about thirty array calls: on this machine each costs 2-3 µs, so the count is what
+    sets the price, not the number of markers.
     """
-    single = corners.ndim == 2
-    c = corners.reshape(-1, 4, 2)
-    n_markers = c.shape[0]
-    a = c
-    d = c[:, _NEXT] - a  # N×4×2 edge vectors
-    length = np.sqrt(np.sum(d * d, axis=2))  # N×4
-    usable = np.all(length >= 4.0, axis=1)
-    t = d / np.maximum(length, 1e-9)[..., None]
-    normal = np.stack([t[..., 1], -t[..., 0]], axis=2)
-    centre = c.mean(axis=1, keepdims=True)
-    mid_edge = a + d / 2.0
-    outward = np.sign(np.sum(normal * (mid_edge - centre), axis=2, keepdims=True))
-    normal = normal * np.where(outward == 0.0, 1.0, outward)
-    cell = length.mean(axis=1) / (bits + 2)  # N
-    reach = np.clip(0.45 * cell, 0.6, 3.0)
-    s = np.linspace(0.12, 0.88, _SAMPLES_PER_EDGE)
-    base = a[:, :, None, :] + s[None, None, :, None] * d[:, :, None, :]  # N×4×m×2
-    unit = np.linspace(-1.0, 1.0, _PROFILE_SAMPLES)
-    offs = reach[:, None] * unit[None, :]  # N×k
-    pts = base[:, :, :, None, :] + offs[:, None, None, :, None] * normal[:, :, None, None, :]
-    flat = pts.reshape(-1, _PROFILE_SAMPLES, 2).astype(np.float32)
-    prof = np.asarray(cv2.remap(grey, flat[..., 0], flat[..., 1], cv2.INTER_LINEAR), np.float64)
-    inner = prof[:, :2].mean(axis=1)
-    outer = prof[:, -2:].mean(axis=1)
-    half = (inner + outer) / 2.0
-    above = prof >= half[:, None]
-    rising = above[:, 1:] & ~above[:, :-1]
-    k = np.argmax(rising, axis=1)  # first crossing from dark to light
-    rows = np.arange(prof.shape[0])
-    p0, p1 = prof[rows, k], prof[rows, k + 1]
-    frac = np.where(p1 > p0, (half - p0) / np.maximum(p1 - p0, 1e-9), 0.5)
-    step = np.repeat(offs[:, 1] - offs[:, 0], 4 * _SAMPLES_PER_EDGE)
-    start = np.repeat(offs[:, 0], 4 * _SAMPLES_PER_EDGE)
-    off = start + (k + frac) * step
-    valid = ((outer - inner) > 20.0) & rising[rows, k]
-    normals = np.repeat(normal.reshape(-1, 2), _SAMPLES_PER_EDGE, axis=0)
-    edge_pts = base.reshape(-1, 2) + off[:, None] * normals
-
-    # Weighted line fit per edge (total least squares from the 2×2 scatter matrix).
-    shape = (n_markers, 4, _SAMPLES_PER_EDGE)
-    w = valid.reshape(shape).astype(np.float64)
-    count = w.sum(axis=2)  # N×4
-    px = edge_pts[:, 0].reshape(shape)
-    py = edge_pts[:, 1].reshape(shape)
-    safe = np.maximum(count, 1.0)
-    mx = (w * px).sum(axis=2) / safe
-    my = (w * py).sum(axis=2) / safe
-    dx, dy = px - mx[..., None], py - my[..., None]
-    sxx = (w * dx * dx).sum(axis=2)
-    syy = (w * dy * dy).sum(axis=2)
-    sxy = (w * dx * dy).sum(axis=2)
-    angle = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)  # direction of largest spread
-    ux, uy = np.cos(angle), np.sin(angle)
-
-    # Corner i is where edge i-1 (ending at it) meets edge i (starting at it).
-    ax, ay, bx, by = mx[:, _PREV], my[:, _PREV], mx, my
-    aux, auy, bux, buy = ux[:, _PREV], uy[:, _PREV], ux, uy
-    det = aux * (-buy) + bux * auy
-    ok_det = np.abs(det) > 1e-6
-    det = np.where(ok_det, det, 1.0)
-    rx, ry = bx - ax, by - ay
-    s1 = (rx * (-buy) + bux * ry) / det
-    out = np.stack([ax + s1 * aux, ay + s1 * auy], axis=2)
-    moved = np.sqrt(np.sum((out - c) ** 2, axis=2)).max(axis=1)
-    good = (
-        usable
-        & np.all(count >= 3, axis=1)
-        & np.all(ok_det, axis=1)
-        & (moved <= np.maximum(2.0, 0.5 * cell))  # else the fit wandered off
-    )
-    result = np.where(good[:, None, None], out, c)
-    return result[0] if single else result
-
-
-def unbias_corners(corners: NDArray[np.float64], bias_px: float) -> NDArray[np.float64]:
-    """Move each corner ``bias_px`` outward across both of its edges (N×4×2 in, N×4×2 out).
-
-    OpenCV's contour-refined corners sit about half a pixel inside the black square (the contour
-    runs along the dark pixels' centres); across both edges that is √2·bias along the diagonal.
-    """
-    centre = corners.mean(axis=1, keepdims=True)
-    d = corners - centre
-    n = np.sqrt(np.sum(d * d, axis=2, keepdims=True))
-    out: NDArray[np.float64] = corners + d / np.maximum(n, 1e-9) * (bias_px * math.sqrt(2.0))
-    return out
+    c = corners
+    d = c[:, _NEXT] - c
+    length = np.hypot(d[..., 0], d[..., 1])
+    # ArUco corners run clockwise in the image, so (dy, -dx) points out of the square
+    nrm = d[..., ::-1] * _RIGHT_NORMAL / np.maximum(length, 1e-9)[..., None]
+    cell = length.sum(axis=1) * (0.25 / (bits + 2))
+    reach = np.minimum(np.maximum(0.45 * cell, 0.6), 3.0)[:, None, None]
+    maps = c[:, :, None, :] + _ALONG_GRID * d[:, :, None, :] + _ACROSS_GRID * (nrm * reach)[:, :, None, :]
+    maps = maps.astype(np.float32).reshape(-1, _ACROSS, 2)
+    prof = cv2.remap(grey, maps, None, cv2.INTER_LINEAR).astype(np.float32)
+    sums = (prof @ _PROFILE_WEIGHTS).reshape(c.shape[0], 4, _ALONG, 3)  # inside, outside, area
+    levels = sums[..., :2].sum(axis=2)
+    inner = levels[..., 0:1]
+    contrast = levels[..., 1:2] - inner
+    # a step edge at x on [-r, r] leaves a normalised-profile area of (r - x); a symmetric blur
+    # keeps that area, so the edge is found where a half-contrast crossing would be biased
+    area = (sums[..., 2] - (_ACROSS - 1) * inner) / np.maximum(contrast, 1e-6)
+    off = reach * (1.0 - area * (2.0 / (_ACROSS - 1)))  # N×4×M along the outward normal
+    ab = off @ _LINE_FIT
+    p0 = c + ab[..., 0:1] * nrm
+    dirv = d + ab[..., 1:2] * nrm
+    pa, da = p0[:, _PREV], dirv[:, _PREV]
+    r = p0 - pa
+    det = da[..., 0] * dirv[..., 1] - da[..., 1] * dirv[..., 0]
+    ok = np.abs(det) > 1e-6
+    t = (r[..., 0] * dirv[..., 1] - r[..., 1] * dirv[..., 0]) / np.where(ok, det, 1.0)
+    out = pa + t[..., None] * da
+    ok &= (length >= 4.0) & (contrast[..., 0] > 20.0)
+    ok &= np.abs(out - c).max(axis=2) <= np.maximum(2.0, 0.5 * cell)[:, None]
+    return np.where(ok.all(axis=1)[:, None, None], out, c)
 
 
 class MarkerDetector:
@@ -178,16 +139,37 @@ class MarkerDetector:
         corners, idx, _ = self._detector.detectMarkers(grey)
         if idx is None or len(idx) == 0:
             return []
-        found: dict[int, MarkerDetection] = {}
-        stacked = np.asarray(corners, np.float64).reshape(-1, 4, 2)
+        # A few markers of four corners: plain float arithmetic costs a third of array calls.
+        quads = [_moved_outward(c.reshape(4, 2).tolist(), self._bias_px) for c in corners]
         if self._edge_fit:
-            stacked = refine_corners_by_edges(grey, stacked, self._bits)
-        elif self._bias_px:
-            stacked = unbias_corners(stacked, self._bias_px)
-        for pts, i in zip(stacked, idx.ravel(), strict=True):
-            marker_id = int(self._ids[int(i)])
-            det = MarkerDetection(marker_id, pts)
+            quads = refine_corners_by_edges(grey, np.array(quads), self._bits).tolist()
+        found: dict[int, MarkerDetection] = {}
+        for quad, i in zip(quads, idx.ravel().tolist(), strict=True):
+            marker_id = int(self._ids[i])
+            side = _mean_side(quad)
             # The same id twice means a reflection or a second pad: keep the larger one.
-            if marker_id not in found or det.side_px > found[marker_id].side_px:
-                found[marker_id] = det
+            if marker_id not in found or side > found[marker_id].side_px:
+                found[marker_id] = MarkerDetection(marker_id, np.array(quad), side)
         return sorted(found.values(), key=lambda d: d.id)
+
+
+def _moved_outward(quad: list[list[float]], bias_px: float) -> list[list[float]]:
+    """One quad's corners moved ``bias_px`` outward across both of their edges.
+
+    OpenCV's contour-refined corners sit inside the black square (the contour runs along the dark
+    pixels' centres); across both edges that is √2·bias along the diagonal from the centre.
+    """
+    if bias_px == 0.0:
+        return quad
+    mx = sum(p[0] for p in quad) / 4.0
+    my = sum(p[1] for p in quad) / 4.0
+    k = bias_px * math.sqrt(2.0)
+    out = []
+    for x, y in quad:
+        n = math.hypot(x - mx, y - my) or 1e-9
+        out.append([x + (x - mx) / n * k, y + (y - my) / n * k])
+    return out
+
+
+def _mean_side(quad: list[list[float]]) -> float:
+    return sum(math.dist(quad[i], quad[i - 1]) for i in range(4)) / 4.0

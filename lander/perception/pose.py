@@ -2,13 +2,15 @@
 
 One PnP over all detected corners against the known layout (not an average of per-marker poses),
 IPPE for its two planar candidates, gravity (the vehicle attitude) to pick the one whose face
-points up, Levenberg-Marquardt refinement, then a covariance from the PnP Jacobian scaled by the
-observed reprojection error, so a far, small marker weighs less than a near, large one.
+points up, one Gauss-Newton step on the reprojection error, then a covariance from the PnP
+Jacobian scaled by the observed reprojection error, so a far, small marker weighs less than a near,
+large one.  It runs on every frame, so it keeps to few array calls (each costs microseconds).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import cv2
@@ -16,24 +18,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lander.config import IntrinsicsConfig, PerceptionConfig
-from lander.frames import (
-    CAM_FORWARD,
-    CAM_RIGHT,
-    FRD_FORWARD,
-    FRD_RIGHT,
-    NED_EAST,
-    NED_NORTH,
-    Attitude,
-    CameraMount,
-    pad_yaw_deg,
-)
+from lander.frames import Attitude, CameraMount, pad_yaws_deg
 from lander.perception.detector import MarkerDetection
 from lander.perception.layout import PadLayout
 
 Vec = NDArray[np.float64]
 
-# One or two LM steps after IPPE reach the accuracy of eight (measured on the test scenes).
-_LM_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 2, 1e-10)
+_LEVEL = np.eye(3)
 
 
 @dataclass(frozen=True, slots=True)
@@ -77,6 +68,7 @@ class PadPoseEstimator:
         self._layout = layout
         self._mount = mount
         self._cfg = cfg
+        self._object_points: dict[tuple[int, ...], NDArray[np.float64]] = {}  # per set of ids seen
         self.camera_matrix = np.array(
             [
                 [intrinsics.fx_px, 0.0, intrinsics.cx_px],
@@ -99,33 +91,39 @@ class PadPoseEstimator:
         big = [m for m in known if m.side_px >= self._cfg.min_pose_marker_px]
         if big:
             known = big
-        obj = np.vstack([self._layout.corners_pad_m[m.id] for m in known])
-        img = np.vstack([m.corners_px for m in known])
+        ids = tuple(m.id for m in known)
+        obj = self._object_points.get(ids)
+        if obj is None:
+            obj = self._object_points[ids] = np.concatenate([self._layout.corners_pad_m[i] for i in ids])
+        img = np.concatenate([m.corners_px for m in known])
         ok, rvecs, tvecs, errors = cv2.solvePnPGeneric(
             obj, img, self.camera_matrix, self.distortion, flags=cv2.SOLVEPNP_IPPE
         )
         if not ok or not rvecs:
             return Rejection("PnP failed")
-        rot_ned_cam = None
-        if attitude is not None:
-            rot_ned_cam = attitude.rot_ned_frd() @ self._mount.rot_frd_cam
-        rvec, tvec = self._choose(
-            [np.asarray(r, np.float64) for r in rvecs],
-            [np.asarray(t, np.float64) for t in tvecs],
-            [float(e) for e in np.asarray(errors).ravel()],
-            rot_ned_cam,
-        )
-        # IPPE fits an algebraic homography; a few LM steps minimise the true reprojection error.
-        refined = cv2.solvePnPRefineLM(
-            obj, img, self.camera_matrix, self.distortion, rvec.copy(), tvec.copy(), _LM_CRITERIA
-        )
-        rvec, tvec = np.asarray(refined[0], np.float64), np.asarray(refined[1], np.float64)
+        # no attitude known: assume level (and let the reprojection error alone pick the flip)
+        rot_ned_frd = attitude.rot_ned_frd() if attitude is not None else _LEVEL
+        rot_ned_cam = rot_ned_frd @ self._mount.rot_frd_cam
+        errors_px: list[float] = np.asarray(errors, np.float64).ravel().tolist()
+        rvec, tvec = self._choose(rvecs, tvecs, errors_px, rot_ned_cam if attitude is not None else None)
+        # IPPE fits an algebraic homography; one Gauss-Newton step on the true reprojection error
+        # reaches what eight LM steps do (measured), and its normal matrix gives the covariance.
+        img_flat = img.reshape(-1)
         projected, jac = cv2.projectPoints(obj, rvec, tvec, self.camera_matrix, self.distortion)
-        residual = projected.reshape(-1, 2) - img
-        rms_px = float(math.sqrt(np.mean(np.sum(residual**2, axis=1))))
-        if rms_px > self._cfg.max_reprojection_error_px:
+        j6 = jac[:, :6]
+        info = j6.T @ j6
+        ok_inv, info_inv = cv2.invert(info, flags=cv2.DECOMP_CHOLESKY)
+        if not ok_inv:
+            info_inv = np.linalg.pinv(info)
+        step = info_inv @ (j6.T @ (projected.reshape(-1) - img_flat))
+        rvec = rvec.reshape(3) - step[:3]
+        tvec = tvec.reshape(3) - step[3:]
+        projected = cv2.projectPoints(obj, rvec, tvec, self.camera_matrix, self.distortion)[0]
+        residual = projected.reshape(-1) - img_flat
+        rms_px = math.sqrt(float(residual @ residual) / len(known) / 4.0)
+        if not rms_px <= self._cfg.max_reprojection_error_px:
             return Rejection("reprojection error over threshold", rms_px)
-        position_cam = tvec.reshape(3).astype(np.float64)
+        position_cam = tvec.astype(np.float64)
         if position_cam[2] <= 0.0:
             return Rejection("pose behind the camera", rms_px)
         rot_cam_pad = np.asarray(cv2.Rodrigues(rvec)[0], np.float64)
@@ -133,26 +131,29 @@ class PadPoseEstimator:
             # The pad's face must look back at the camera.
             return Rejection("pad facing away from the camera", rms_px)
 
-        cov_cam = self._covariance(np.asarray(jac[:, :6], np.float64), rms_px, len(known))
+        # σ²(JᵀJ)⁻¹ with σ the observed corner error (never below the noise floor); the
+        # translation block is the pad-centre covariance because the pad origin is its centre.
+        sigma_px = max(rms_px, self._cfg.pixel_noise_floor_px)
+        cov_cam = info_inv[3:, 3:] * sigma_px**2  # symmetric: a Cholesky inverse
         position_frd = self._mount.point_cam_to_frd(position_cam)
-        rot_frd_pad = self._mount.rot_frd_cam @ rot_cam_pad
-        cov_frd = self._mount.rot_frd_cam @ cov_cam @ self._mount.rot_frd_cam.T
-        # no attitude known: assume level
-        rot_ned_frd = attitude.rot_ned_frd() if attitude is not None else np.eye(3)
+        # The pad's +y axis (the robot's forward) in camera, body and NED axes gives its yaw in each.
+        pad_y_cam = rot_cam_pad[:, 1]
+        pad_y = np.stack([pad_y_cam, self._mount.rot_frd_cam @ pad_y_cam, rot_ned_cam @ pad_y_cam])
+        yaw_cam, yaw_frd, yaw_ned = pad_yaws_deg(pad_y)
         offset_ned = rot_ned_frd @ position_frd
-        cov_ned = rot_ned_frd @ cov_frd @ rot_ned_frd.T
+        cov_ned = rot_ned_cam @ cov_cam @ rot_ned_cam.T
         return PadFix(
             capture_time_s=capture_time_s,
             markers=tuple(known),
             position_cam_m=position_cam,
             rot_cam_pad=rot_cam_pad,
             covariance_cam_m2=cov_cam,
-            yaw_cam_deg=pad_yaw_deg(rot_cam_pad, CAM_FORWARD, CAM_RIGHT),
+            yaw_cam_deg=yaw_cam,
             position_frd_m=position_frd,
-            yaw_frd_deg=pad_yaw_deg(rot_frd_pad, FRD_FORWARD, FRD_RIGHT),
+            yaw_frd_deg=yaw_frd,
             offset_ned_m=offset_ned,
             covariance_ned_m2=cov_ned,
-            yaw_ned_deg=pad_yaw_deg(rot_ned_frd @ rot_frd_pad, NED_NORTH, NED_EAST),
+            yaw_ned_deg=yaw_ned,
             reprojection_error_px=rms_px,
             markers_used=len(known),
             largest_marker_px=max(m.side_px for m in known),
@@ -160,35 +161,23 @@ class PadPoseEstimator:
 
     def _choose(
         self,
-        rvecs: list[Vec],
-        tvecs: list[Vec],
+        rvecs: Sequence[NDArray[np.float64]],
+        tvecs: Sequence[NDArray[np.float64]],
         errors_px: list[float],
         rot_ned_cam: NDArray[np.float64] | None,
     ) -> tuple[Vec, Vec]:
         """Resolve the planar flip: among candidates that fit, the one whose face points up."""
         best = min(errors_px)
         limit = max(best * self._cfg.max_flip_error_ratio, best + self._cfg.pixel_noise_floor_px)
-        candidates = [i for i, e in enumerate(errors_px) if e <= limit]
+        candidates = [i for i in range(len(rvecs)) if errors_px[i] <= limit]
         if rot_ned_cam is None or len(candidates) == 1:
             i = min(candidates, key=lambda k: errors_px[k])
         else:
-            up_cam = rot_ned_cam.T @ np.array([0.0, 0.0, -1.0])
+            up_cam = -rot_ned_cam[2]  # NED up (0, 0, -1) in camera axes: rot_ned_camᵀ @ up
 
             def tilt_from_up(k: int) -> float:
                 rot, _ = cv2.Rodrigues(rvecs[k])
                 return -float(rot[:, 2] @ up_cam)
 
             i = min(candidates, key=tilt_from_up)
-        return rvecs[i], tvecs[i]
-
-    def _covariance(self, jac_rt: NDArray[np.float64], rms_px: float, n_markers: int) -> NDArray[np.float64]:
-        # σ² (JᵀJ)⁻¹ with σ the observed corner error (never below the noise floor); the
-        # translation block is the pad-centre covariance because the pad origin is its centre.
-        sigma_px = max(rms_px, self._cfg.pixel_noise_floor_px)
-        info = jac_rt.T @ jac_rt
-        try:
-            cov6 = np.linalg.inv(info) * sigma_px**2
-        except np.linalg.LinAlgError:
-            cov6 = np.linalg.pinv(info) * sigma_px**2
-        cov = cov6[3:, 3:]
-        return 0.5 * (cov + cov.T)
+        return np.asarray(rvecs[i], np.float64), np.asarray(tvecs[i], np.float64)

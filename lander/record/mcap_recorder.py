@@ -370,18 +370,16 @@ class McapRecorder:
         if not ok:
             return
         stamp = _stamp(frame.capture_time_s)
-        self._add(
-            "/camera/image",
-            frame.received_s,
-            frame.capture_time_s,
-            {
-                "timestamp": stamp,
-                "frame_id": "camera",
-                "format": fmt,
-                "data": base64.b64encode(buf.tobytes()).decode(),
-                "sequence": frame.sequence,
-            },
+        # The base64 text needs no escaping: splicing it in spares json.dumps a 40 kB scan.
+        head = json.dumps(
+            {"timestamp": stamp, "frame_id": "camera", "format": fmt, "sequence": frame.sequence},
+            separators=(",", ":"),
         )
+        data = b"".join((head[:-1].encode(), b',"data":"', base64.b64encode(buf), b'"}'))
+        self._writer.add_message(
+            self._channels["/camera/image"], _ns(frame.received_s), data, _ns(frame.capture_time_s)
+        )
+        self.messages += 1
         green = {"r": 0.1, "g": 0.9, "b": 0.2, "a": 1.0}
         polys, texts = [], []
         for m in result.markers:
