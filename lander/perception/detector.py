@@ -145,7 +145,7 @@ class MarkerDetector:
             quads = refine_corners_by_edges(grey, np.array(quads), self._bits).tolist()
         found: dict[int, MarkerDetection] = {}
         for quad, i in zip(quads, idx.ravel().tolist(), strict=True):
-            marker_id = int(self._ids[i])
+            marker_id = int(self._ids[int(i)])
             side = _mean_side(quad)
             # The same id twice means a reflection or a second pad: keep the larger one.
             if marker_id not in found or side > found[marker_id].side_px:

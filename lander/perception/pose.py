@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import cv2
 import numpy as np
@@ -134,7 +135,7 @@ class PadPoseEstimator:
         # σ²(JᵀJ)⁻¹ with σ the observed corner error (never below the noise floor); the
         # translation block is the pad-centre covariance because the pad origin is its centre.
         sigma_px = max(rms_px, self._cfg.pixel_noise_floor_px)
-        cov_cam = info_inv[3:, 3:] * sigma_px**2  # symmetric: a Cholesky inverse
+        cov_cam = np.asarray(info_inv[3:, 3:] * sigma_px**2, np.float64)  # symmetric: a Cholesky inverse
         position_frd = self._mount.point_cam_to_frd(position_cam)
         # The pad's +y axis (the robot's forward) in camera, body and NED axes gives its yaw in each.
         pad_y_cam = rot_cam_pad[:, 1]
@@ -161,8 +162,8 @@ class PadPoseEstimator:
 
     def _choose(
         self,
-        rvecs: Sequence[NDArray[np.float64]],
-        tvecs: Sequence[NDArray[np.float64]],
+        rvecs: Sequence[NDArray[Any]],
+        tvecs: Sequence[NDArray[Any]],
         errors_px: list[float],
         rot_ned_cam: NDArray[np.float64] | None,
     ) -> tuple[Vec, Vec]:

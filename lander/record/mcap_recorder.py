@@ -375,7 +375,7 @@ class McapRecorder:
             {"timestamp": stamp, "frame_id": "camera", "format": fmt, "sequence": frame.sequence},
             separators=(",", ":"),
         )
-        data = b"".join((head[:-1].encode(), b',"data":"', base64.b64encode(buf), b'"}'))
+        data = b"".join((head[:-1].encode(), b',"data":"', base64.b64encode(buf.tobytes()), b'"}'))
         self._writer.add_message(
             self._channels["/camera/image"], _ns(frame.received_s), data, _ns(frame.capture_time_s)
         )
