@@ -91,8 +91,16 @@ def bench_recording() -> None:
             rec.close_sync()
             recorded.append((time.process_time() - t0) / r.ticks)
         ratio = min(recorded) / min(plain)
+        # The floor under that ratio: encoding one frame, against the same plain tick.
+        from lander.sim.lockstep import World
+
+        assert mission.sim is not None
+        image = World(mission, mission.sim, 0).render()
+        params = [int(cv2.IMWRITE_JPEG_QUALITY), mission.recording.jpeg_quality]
+        t_jpeg = _best_of(lambda: [cv2.imencode(".jpg", image, params) for _ in range(20)]) / 20
         print(
-            f"recording (every frame as JPEG q{mission.recording.jpeg_quality}), CPU per tick: {ratio:.3f}x"
+            f"recording (every frame as JPEG q{mission.recording.jpeg_quality}), CPU per tick: {ratio:.3f}x; "
+            f"JPEG encoding alone is {t_jpeg / min(plain):.2f} of a plain tick"
         )
         log = read_log(path)
         speeds = [replay(log).replay_speed_x for _ in range(3)]
