@@ -8,7 +8,7 @@ import pytest
 
 from lander.config import MissionConfig
 from lander.frames import Attitude
-from lander.perception.detector import MarkerDetection
+from lander.perception.detector import MarkerDetection, refine_corners_by_edges
 from lander.perception.frame import Perception
 from lander.perception.layout import PadLayout, render_pad
 from tests.perception_scenes import make_scenes
@@ -133,3 +133,21 @@ def test_rendered_pad_detects_back_at_true_scale() -> None:
     assert report.ok, report.lines
     for mid, size in report.sizes_m.items():
         assert size == pytest.approx(layout.side_m[mid], rel=0.005)
+
+
+@pytest.mark.parametrize(("blur_px", "inward_px"), [(0.5, 0.6), (0.8, 0.3)])
+def test_edge_fit_recovers_corners_from_biased_starts(blur_px: float, inward_px: float) -> None:
+    # A 24 px black square on white, anti-aliased exactly (drawn 16× larger, area-averaged), then
+    # blurred; the start corners sit inside it, as OpenCV's contour corners do.  The fit is exact
+    # only from a centred start (its window cuts the blurred edge otherwise): hence the bias step.
+    scale, size = 16, 80
+    truth = np.array([[27.3, 21.8], [52.1, 23.4], [50.6, 48.0], [25.7, 46.5]])  # clockwise in the image
+    big = np.full((size * scale, size * scale), 230, np.uint8)
+    cv2.fillPoly(big, [np.round((truth + 0.5) * scale - 0.5).astype(np.int32)], 25)
+    small = cv2.resize(big, (size, size), interpolation=cv2.INTER_AREA)
+    grey = cv2.GaussianBlur(small, (0, 0), blur_px)
+    out = (truth - truth.mean(axis=0)) / np.linalg.norm(truth - truth.mean(axis=0), axis=1)[:, None]
+    start = truth - inward_px * math.sqrt(2.0) * out
+    refined = refine_corners_by_edges(grey, start[None], bits=4)[0]
+    assert np.abs(start - truth).max() >= inward_px - 1e-9
+    assert np.abs(refined - truth).max() < 0.12

@@ -3,10 +3,11 @@
 Choices (measured in docs/perception.md): a single 15 px adaptive-threshold window instead of
 OpenCV's 3..23 px sweep (same reach, far less time), a dictionary holding only the pad's codes (no
 foreign ids), and sub-pixel corners in two steps.  OpenCV's contour-fitted corners sit inside the
-black square by an amount that varies with blur (±0.2 px around 0.4 px: a 3 % range error on a
-16 px marker at 8 m), so they are moved out by ``corner_bias_px`` and then our edge fit, centred
-on the edge by that first step, measures each edge from its intensity profiles.  ``cornerSubPix``
-cannot shrink its window to such small markers without snapping to the inner bits.
+black square by an amount that varies from frame to frame (0.4 px on average on our frames, but
+its tails are 3.5-4 % of range on the 16-18 px markers seen at 7-8 m), so they are moved out by
+``corner_bias_px`` and then our edge fit, centred on the edge by that first step, measures each
+edge from its intensity profiles.  ``cornerSubPix`` cannot shrink its window to such small
+markers without snapping to the inner bits.
 """
 
 from __future__ import annotations
