@@ -167,16 +167,6 @@ def point_frd_to_ned_offset(p_frd: Vec, attitude: Attitude) -> Vec:
     return attitude.rot_ned_frd() @ p_frd
 
 
-def yaw_of_axis_deg(axis: Vec, forward: Vec, right: Vec) -> float:
-    """Heading of ``axis`` measured from ``forward`` towards ``right``, in degrees."""
-    return math.degrees(math.atan2(float(axis @ right), float(axis @ forward)))
-
-
-def pad_yaw_deg(rot_x_pad: Mat, forward: Vec, right: Vec) -> float:
-    """Heading of the pad's +y (the robot's forward) in a frame with the given forward/right axes."""
-    return yaw_of_axis_deg(rot_x_pad[:, 1], forward, right)
-
-
 # Forward/right axes used to report yaw in each frame.
 CAM_FORWARD: Vec = np.array([0.0, -1.0, 0.0])  # image up
 CAM_RIGHT: Vec = np.array([1.0, 0.0, 0.0])
@@ -185,21 +175,12 @@ FRD_RIGHT: Vec = np.array([0.0, 1.0, 0.0])
 NED_NORTH: Vec = np.array([1.0, 0.0, 0.0])
 NED_EAST: Vec = np.array([0.0, 1.0, 0.0])
 
-_YAW_AXES = tuple(
-    (f.tolist(), r.tolist())
-    for f, r in ((CAM_FORWARD, CAM_RIGHT), (FRD_FORWARD, FRD_RIGHT), (NED_NORTH, NED_EAST))
+# A direction's yaw in a frame is atan2(v·right, v·forward) with that frame's axes below; the pad's
+# yaw is its +y axis's (the robot's forward).  As one array for compiled code: per frame (camera,
+# body, NED), forward then right.
+YAW_AXES_CAM_FRD_NED: Mat = np.array(
+    [[CAM_FORWARD, CAM_RIGHT], [FRD_FORWARD, FRD_RIGHT], [NED_NORTH, NED_EAST]], np.float64
 )
-
-
-def pad_yaws_deg(pad_y_cam_frd_ned: Mat) -> tuple[float, float, float]:
-    """The pad's yaw in camera, body and NED from its +y axis in each (rows, in that order).
-
-    Same convention as :func:`pad_yaw_deg`; one call per frame instead of three array round trips.
-    """
-    yaws = []
-    for (x, y, z), (f, r) in zip(pad_y_cam_frd_ned.tolist(), _YAW_AXES, strict=True):
-        yaws.append(math.degrees(math.atan2(x * r[0] + y * r[1] + z * r[2], x * f[0] + y * f[1] + z * f[2])))
-    return yaws[0], yaws[1], yaws[2]
 
 
 def attitude_at(samples: Sequence[tuple[float, Attitude]], time_s: float) -> Attitude | None:

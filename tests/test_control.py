@@ -20,7 +20,8 @@ bounded = st.floats(-1e4, 1e4)
 def test_setpoints_are_finite_and_bounded(values: list[float], dt: float, weight: float) -> None:
     ctrl = LandingController(CFG)
     arr = np.array(values)
-    out = ctrl.track(arr[0:3], arr[3:6], arr[6:9], arr[9:12], float(values[0]), dt, None, weight)
+    with np.errstate(invalid="ignore", over="ignore"):  # NaN and inf inputs are the point here
+        out = ctrl.track(arr[0:3], arr[3:6], arr[6:9], arr[9:12], float(values[0]), dt, None, weight)
     v = out.velocity_ned_mps
     assert all(math.isfinite(c) for c in v)
     assert math.hypot(v[0], v[1]) <= CFG.max_horizontal_speed_mps + 1e-9

@@ -8,9 +8,11 @@ import pytest
 
 from lander.config import MissionConfig
 from lander.frames import Attitude
-from lander.perception.detector import MarkerDetection, refine_corners_by_edges
+from lander.perception.detector import MarkerDetection
+from lander.perception.edges import refine_corners
 from lander.perception.frame import Perception
 from lander.perception.layout import PadLayout, render_pad
+from lander.perception.pose_kernels import ippe
 from tests.perception_scenes import make_scenes
 
 MISSION = MissionConfig()
@@ -148,6 +150,38 @@ def test_edge_fit_recovers_corners_from_biased_starts(blur_px: float, inward_px:
     grey = cv2.GaussianBlur(small, (0, 0), blur_px)
     out = (truth - truth.mean(axis=0)) / np.linalg.norm(truth - truth.mean(axis=0), axis=1)[:, None]
     start = truth - inward_px * math.sqrt(2.0) * out
-    refined = refine_corners_by_edges(grey, start[None], bits=4)[0]
+    refined = refine_corners(grey, start[None], bits=4, bias_px=0.0)[0][0]
     assert np.abs(start - truth).max() >= inward_px - 1e-9
     assert np.abs(refined - truth).max() < 0.12
+
+
+def test_our_ippe_gives_opencvs_candidates(perception: Perception, scenes) -> None:  # type: ignore[no-untyped-def]
+    # lander's compiled IPPE replaces cv2.solvePnPGeneric(SOLVEPNP_IPPE): same best candidate
+    k, dist = perception.pose.camera_matrix, perception.pose.distortion
+    compared = 0
+    for s in scenes[::3]:
+        markers = perception.detector.detect(s.image)
+        if not markers:
+            continue
+        obj = np.concatenate([perception.layout.corners_pad_m[m.id] for m in markers])
+        img = np.concatenate([m.corners_px for m in markers])
+        _, rvecs, tvecs, _ = cv2.solvePnPGeneric(obj, img, k, dist, flags=cv2.SOLVEPNP_IPPE)
+        norm = cv2.undistortPoints(img.reshape(-1, 1, 2), k, dist).reshape(-1, 2)
+        ok, rot, t, err_px = ippe(
+            np.ascontiguousarray(obj[:, :2]),
+            norm,
+            k[0, 0],
+            k[1, 1],
+            0.0,
+            0.0,
+            0.0,
+            np.eye(3),
+            False,
+            3.0,
+            0.3,
+        )
+        assert ok and err_px < 2.0
+        assert np.abs(rot - cv2.Rodrigues(rvecs[0])[0]).max() < 1e-4
+        assert np.abs(t - tvecs[0].ravel()).max() < 1e-4 * np.linalg.norm(t)
+        compared += 1
+    assert compared >= 30
