@@ -1,10 +1,11 @@
 """The pad's pose from every visible marker at once, with its flip resolved and its covariance.
 
-One PnP over all detected corners against the known layout (not an average of per-marker poses),
-IPPE for its two planar candidates, gravity (the vehicle attitude) to pick the one whose face
-points up, one Gauss-Newton step on the reprojection error, then a covariance from the PnP
-Jacobian scaled by the observed reprojection error, so a far, small marker weighs less than a near,
-large one.  It runs on every frame, so it keeps to few array calls (each costs microseconds).
+One PnP over all detected corners against the known layout (not an average of per-marker poses):
+IPPE's two planar candidates, gravity (the vehicle attitude) to pick the one whose face points
+up, one Gauss-Newton step on the reprojection error, then a covariance from the PnP Jacobian
+scaled by the observed reprojection error, so a far, small marker weighs less than a near, large
+one.  This module holds the estimator and its outputs; the arithmetic is compiled, in
+:mod:`lander.perception.pose_kernels`, and OpenCV does undistortion and projection.
 """
 
 from __future__ import annotations
