@@ -199,6 +199,11 @@ class PerceptionConfig(_Model):
         description="outward correction of OpenCV's corners (they sit inside the square); "
         "`edges` starts from the corrected corners",
     )
+    max_corrected_bits: Annotated[int, Field(ge=0, le=3)] = Field(
+        1,
+        description="wrong bits a marker may have and still decode; never more than the pad's codes "
+        "keep unambiguous (the thesis pad: 1)",
+    )
     polygon_approx_rate: Annotated[float, Field(gt=0.0, le=0.2)] = Field(
         0.05,
         description="contour-to-quad tolerance (OpenCV default 0.03 lost blurred 17-20 px markers at 6-8 m)",

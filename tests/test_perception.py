@@ -45,10 +45,14 @@ def test_pad_found_and_accurate_from_half_a_metre_to_eight(perception: Perceptio
 
 
 def test_foreign_ids_are_never_reported(perception: Perception) -> None:
-    # A board of foreign DICT_4X4_1000 markers (including 612, two bits from 168) at many sizes.
+    # A board of foreign DICT_4X4_1000 markers at many sizes: every code two bits from one of ours
+    # in some rotation (none is one bit away; one bit is corrected), and forty others.
     dictionary = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_1000)
     rng = np.random.default_rng(1)
-    foreign = [612, *rng.choice([i for i in range(1000) if i not in (55, 168, 227, 946)], 40, replace=False)]
+    two_bits = [33, 371, 467, 501, 528, 612, 639, 660, 772, 781, 782, 929, 951]
+    others = [i for i in range(1000) if i not in (55, 168, 227, 946, *two_bits)]
+    foreign = [*two_bits, *rng.choice(others, 40, replace=False)]
+    assert perception.detector._detector.getDictionary().maxCorrectionBits == 1
     reported = set()
     for size in (12, 16, 20, 30, 60):
         img = np.full((480, 848), 255, np.uint8)

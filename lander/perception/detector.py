@@ -53,6 +53,8 @@ def detector_parameters(cfg: PerceptionConfig) -> cv2.aruco.DetectorParameters:
     params.relativeCornerRefinmentWinSize = 0.3
     params.cornerRefinementMaxIterations = 30
     params.cornerRefinementMinAccuracy = 0.05
+    # The dictionary's own correction bits (the pad's codes decide how many are safe) apply in full.
+    params.errorCorrectionRate = 1.0
     return params
 
 
@@ -61,7 +63,7 @@ class MarkerDetector:
 
     def __init__(self, layout: PadLayout, cfg: PerceptionConfig) -> None:
         self._ids = np.asarray(layout.ids)
-        dictionary = layout.restricted_dictionary()
+        dictionary = layout.restricted_dictionary(cfg.max_corrected_bits)
         self._bits = int(dictionary.markerSize)
         self._edge_fit = cfg.corner_refinement == "edges"
         self._bias_px = cfg.corner_bias_px

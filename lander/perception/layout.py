@@ -49,15 +49,34 @@ class PadLayout:
     def full_dictionary(self) -> cv2.aruco.Dictionary:
         return cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, self.config.dictionary))
 
-    def restricted_dictionary(self) -> cv2.aruco.Dictionary:
+    def restricted_dictionary(self, max_corrected_bits: int = 0) -> cv2.aruco.Dictionary:
         """Only the pad's own codes: index i of this dictionary is marker ``self.ids[i]``.
 
         The full DICT_4X4_1000 has no error-correction margin (its codes are one or two bits
         apart), so small far markers decode as foreign ids; a dictionary of four codes leaves a
-        wide margin and rejects them.
+        wide margin and rejects them.  Up to ``max_corrected_bits`` wrong bits are corrected, never
+        more than the pad's own codes keep unambiguous (see :meth:`code_distance_bits`).
         """
         full = self.full_dictionary()
-        return cv2.aruco.Dictionary(full.bytesList[list(self.ids)], full.markerSize, full.maxCorrectionBits)
+        safe = max(0, (self.code_distance_bits() - 1) // 2)
+        return cv2.aruco.Dictionary(
+            full.bytesList[list(self.ids)], full.markerSize, min(max_corrected_bits, safe)
+        )
+
+    def code_distance_bits(self) -> int:
+        """The fewest bits in which two of the pad's codes differ, in any of the four rotations
+        (a code against its own rotations too: that is what tells a marker's orientation)."""
+        full = self.full_dictionary()
+        size = int(full.markerSize)
+        codes = [full.getBitsFromByteList(full.bytesList[i : i + 1], size) for i in self.ids]
+        best = size * size
+        for a, code_a in enumerate(codes):
+            for b, code_b in enumerate(codes):
+                for turns in range(4):
+                    if a == b and turns == 0:
+                        continue
+                    best = min(best, int(np.count_nonzero(code_a != np.rot90(code_b, turns))))
+        return best
 
     def extent_m(self) -> tuple[float, float, float, float]:
         """Bounding box of the printed area (markers plus margin): x_min, x_max, y_min, y_max."""
