@@ -18,6 +18,7 @@ import math
 import signal
 import socket
 import sys
+import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from enum import IntEnum
@@ -164,6 +165,7 @@ class Flight:
         self._ticks = 0
         self._disarm_requested_s: float | None = None
         self._in_control = False  # armed by us, or in offboard: a stop must hand over
+        self._perception: Perception | None = None
 
     # ------------------------------------------------------------------ set-up
     def _embedded(self) -> bool:
@@ -225,6 +227,17 @@ class Flight:
             message = "camera.source is 'sim' but the mission has no `sim:` section: set a camera source"
             log.error("camera", message=message)
             return self._summary("camera_error", int(ExitCode.CAMERA), message)
+        # Perception first, before any vehicle: on a machine's first run it compiles its kernels
+        # (~12 s, holding the GIL much of the time), which must never happen in the air.
+        started_s = time.perf_counter()
+        self._perception = await asyncio.to_thread(Perception, m)
+        took_s = time.perf_counter() - started_s
+        if took_s > 1.0:
+            log.info("perception ready: its kernels were compiled for this machine", took_s=round(took_s, 1))
+        if self.stop_requested.is_set():
+            return self._summary(
+                "interrupted", int(ExitCode.INTERRUPTED), "stopped by a signal before take-off"
+            )
         helpers: list[asyncio.Task[None]] = []
         outcome, code, message = "aborted", ExitCode.NOT_LANDED, ""
         try:
@@ -349,7 +362,8 @@ class Flight:
         capture = self.capture
         vehicle = self.vehicle
         assert capture is not None and vehicle is not None
-        tracker = TrackingPerception(await asyncio.to_thread(Perception, self.mission))
+        assert self._perception is not None  # built before the flight began
+        tracker = TrackingPerception(self._perception)
         loop = asyncio.get_running_loop()
         with ThreadPoolExecutor(max_workers=1, thread_name_prefix="perception") as pool:
             while True:

@@ -15,6 +15,7 @@ from typing import Any
 import pytest
 from mcap.reader import make_reader
 
+import lander.app
 from lander.app import ExitCode, Flight, FlightSummary, free_udp_port
 from lander.config import MissionConfig, load_mission
 from lander.fsm import Phase
@@ -102,9 +103,19 @@ def test_lands_on_a_stationary_pad_and_records_every_tick(tmp_path: Path) -> Non
         assert report.max_setpoint_diff_mps == 0.0
 
 
-def test_lands_on_a_pad_moving_at_one_metre_per_second() -> None:
+def test_lands_on_a_pad_moving_at_one_metre_per_second(monkeypatch: pytest.MonkeyPatch) -> None:
     flight = Flight(_mission("sim-moving-1ms.yaml"))
+    vehicles_when_perception_built: list[Any] = []
+
+    class WatchedPerception(lander.app.Perception):
+        def __init__(self, mission: MissionConfig) -> None:
+            # a first run compiles perception's kernels for ~12 s: that must happen on the ground
+            vehicles_when_perception_built.append((flight.fake, flight.vehicle))
+            super().__init__(mission)
+
+    monkeypatch.setattr(lander.app, "Perception", WatchedPerception)
     summary = asyncio.run(_fly(flight))
+    assert vehicles_when_perception_built == [(None, None)]
     assert summary.outcome == "landed", summary.lines()
     assert summary.exit_code == 0
     assert "commit" in _phases(summary)
