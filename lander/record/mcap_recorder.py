@@ -1,18 +1,20 @@
 """The MCAP flight recorder: every tick, frame and transition, from a writer thread behind queues.
 
-The flight only ever enqueues (never waits on disk).  Ticks and small records go on an unbounded
-queue, frames on a bounded one: if the disk cannot keep up, frames are dropped (counted, logged),
-never ticks.  Chunks are closed at least once a second, so a SIGKILL loses at most the last second;
-``close()`` finishes the file with its summary.  A failing disk stops the recording, not the flight.
+The flight only ever appends to two deques (never waits on disk, never wakes a thread: the writer
+drains them on its own timer, which costs far less CPU than a notified queue's wake-up per
+record).  Ticks and small records are unbounded, frames bounded: if the disk cannot keep up,
+frames are dropped (counted, logged), never ticks.  Chunks are closed at least once a second, so
+a SIGKILL loses at most the last second; ``close()`` finishes the file with its summary.  A
+failing disk stops the recording, not the flight.
 """
 
 from __future__ import annotations
 
 import base64
+import collections
 import contextlib
 import json
 import math
-import queue
 import subprocess
 import threading
 import time
@@ -45,6 +47,7 @@ log = structlog.get_logger("lander.record")
 
 _FLUSH_EVERY_S = 0.5  # a SIGKILL loses at most this much (plus one write)
 _FRAME_QUEUE = 64
+_DRAIN_EVERY_S = 0.02  # the writer's own timer: records wait at most this long in memory
 _LOG_LEVELS = {"debug": 1, "info": 2, "warning": 3, "error": 4}
 
 
@@ -97,8 +100,9 @@ class McapRecorder:
         self._stream = stream
         self._mission = mission
         self._channels: dict[str, int] = {}
-        self._records: queue.Queue[tuple[Any, ...] | None] = queue.Queue()
-        self._frames: queue.Queue[tuple[Any, ...]] = queue.Queue(maxsize=_FRAME_QUEUE)
+        self._records: collections.deque[tuple[Any, ...]] = collections.deque()
+        self._frames: collections.deque[tuple[Any, ...]] = collections.deque()
+        self._closing = threading.Event()
         self._thread: threading.Thread | None = None
         self._failed: str | None = None
         self._closed = False
@@ -186,7 +190,7 @@ class McapRecorder:
         if self._closed:
             return
         self._closed = True
-        self._records.put(None)
+        self._closing.set()
         if self._thread is not None:
             self._thread.join()
         if self._failed is None:
@@ -222,11 +226,11 @@ class McapRecorder:
 
     # ------------------------------------------------------------------ the Recorder port
     def run_started(self, start_time_s: float, kind: str, seed: int | None = None) -> None:
-        self._records.put(("run", start_time_s, kind, seed))
+        self._records.append(("run", start_time_s, kind, seed))
 
     def telemetry(self, telemetry: Telemetry) -> None:
         if not self._failed:
-            self._records.put(("telemetry", telemetry))
+            self._records.append(("telemetry", telemetry))
 
     def frame(self, frame: Frame, result: FrameResult, attitude: Attitude | None = None) -> None:
         if self._failed:
@@ -234,14 +238,20 @@ class McapRecorder:
         self._frame_count += 1
         with_image = (self._frame_count - 1) % self._frame_every_n == 0
         # the frame's bookkeeping is replay-critical: it goes with the records, never dropped
-        self._records.put(("frame", frame.sequence, frame.capture_time_s, frame.received_s, attitude, result))
+        self._records.append(
+            ("frame", frame.sequence, frame.capture_time_s, frame.received_s, attitude, result)
+        )
         if with_image:
-            try:
-                self._frames.put(("image", frame, result), block=not self._drop_frames)
-            except queue.Full:
+            if len(self._frames) >= _FRAME_QUEUE and not self._drop_frames:
+                # lockstep: no real time to keep, so wait for the disk rather than lose a frame
+                while len(self._frames) >= _FRAME_QUEUE and self._thread_alive() and not self._failed:
+                    time.sleep(0.001)
+            if len(self._frames) >= _FRAME_QUEUE:
                 self.frames_dropped += 1
                 if self.frames_dropped in (1, 10, 100) or self.frames_dropped % 1000 == 0:
                     log.warning("recorder behind: frames dropped", dropped=self.frames_dropped)
+            else:
+                self._frames.append(("image", frame, result))
 
     def tick(
         self,
@@ -252,42 +262,31 @@ class McapRecorder:
         frame_sequence: int | None = None,
     ) -> None:
         if not self._failed:
-            self._records.put(("tick", inputs, output, sent, timings, frame_sequence))
+            self._records.append(("tick", inputs, output, sent, timings, frame_sequence))
 
     def truth(self, time_s: float, view: CameraView) -> None:
         if not self._failed:
-            self._records.put(("truth", time_s, view))
+            self._records.append(("truth", time_s, view))
 
     def note(self, time_s: float, level: str, text: str) -> None:
         if not self._failed:
-            self._records.put(("note", time_s, level, text))
+            self._records.append(("note", time_s, level, text))
 
     # ------------------------------------------------------------------ the writer thread
+    def _thread_alive(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
     def _run(self) -> None:
         last_flush = time.monotonic()
         done = False
         while not done:
-            try:
-                item = self._records.get(timeout=0.05)
-            except queue.Empty:
-                item = ()
-            batch = [item]
-            while True:
-                try:
-                    batch.append(self._records.get_nowait())
-                except queue.Empty:
-                    break
-            for it in batch:
-                if it is None:
-                    done = True
-                elif it:
-                    self._write_safely(it)
-            # frames after the records they belong with; at most a few per pass
-            for _ in range(4 if not done else _FRAME_QUEUE):
-                try:
-                    self._write_safely(self._frames.get_nowait())
-                except queue.Empty:
-                    break
+            done = self._closing.wait(_DRAIN_EVERY_S)
+            records, frames = self._records, self._frames
+            while records:
+                self._write_safely(records.popleft())
+            # frames after the records they belong with; at most a few per pass until closing
+            for _ in range(len(frames) if done else min(len(frames), 4)):
+                self._write_safely(frames.popleft())
             if time.monotonic() - last_flush >= _FLUSH_EVERY_S and self._failed is None:
                 try:
                     self._writer.flush()  # type: ignore[no-untyped-call]
