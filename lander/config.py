@@ -268,6 +268,11 @@ class ControllerConfig(_Model):
     accel_feedforward_s: NonNegFloat = Field(
         1.2, description="feed the pad's velocity this far ahead (its estimated acceleration × this)"
     )
+    uncertain_position_gain: Annotated[float, Field(ge=0.0, le=1.0)] = Field(
+        0.5,
+        description="share of the position term while the pad's velocity is unknown (rises to 1 with "
+        "the same confidence as the velocity feed-forward)",
+    )
     max_pad_accel_mps2: NonNegFloat = Field(3.0, description="estimated pad acceleration used, at most")
     pad_accel_deadband_mps2: NonNegFloat = Field(
         0.3, description="estimated pad acceleration below this is treated as noise (soft dead band)"

@@ -3,6 +3,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -75,3 +76,14 @@ def test_estimator_gates_outliers_then_resets_on_a_real_jump() -> None:
     assert any(r.reset for r in resets)
     est = f.estimate(1.2)
     assert est is not None and abs(est.position_ned_m[0] - 3.0) < 0.05
+
+
+def test_a_fresh_track_does_not_lunge_at_where_the_pad_was_seen() -> None:
+    # A pad 2 m south driving north: its velocity not yet known (weight 0), the position term
+    # runs at `uncertain_position_gain` of what it will once the velocity is trusted.
+    pad, zero = np.array([-2.0, 0.0, 0.0]), np.zeros(3)
+    fresh = LandingController(CFG).track(zero, zero, pad, np.array([2.0, 0.0, 0.0]), 0.0, 1.0, None, 0.0)
+    trusted = LandingController(CFG).track(zero, zero, pad, zero, 0.0, 1.0, None, 1.0)
+    assert trusted.velocity_ned_mps[0] < -1.0  # towards the pad, at full gain
+    ratio = fresh.velocity_ned_mps[0] / trusted.velocity_ned_mps[0]
+    assert ratio == pytest.approx(CFG.uncertain_position_gain, abs=1e-9)

@@ -180,5 +180,9 @@ class LandingController:
         rel_v = pad_velocity_mps - vehicle_velocity_mps
         terms = self.pid.step((float(e[0]), float(e[1])), (float(rel_v[0]), float(rel_v[1])), dt_s)
         ff = (float(pad_velocity_mps[0]), float(pad_velocity_mps[1]))
-        target = (ff[0] + terms.output_mps[0], ff[1] + terms.output_mps[1], vertical_mps)
+        # The position term too waits for the pad's velocity: on a fresh track of a pad driving
+        # towards the vehicle, full gain lunges at where it was seen, then must reverse, and the
+        # tilt of that reversal swings the camera off the pad.
+        k = self.cfg.uncertain_position_gain + (1.0 - self.cfg.uncertain_position_gain) * weight
+        target = (ff[0] + k * terms.output_mps[0], ff[1] + k * terms.output_mps[1], vertical_mps)
         return ControlOutput(self.emit(target, dt_s), terms, ff, gate)
