@@ -68,9 +68,12 @@ def cmd_detect(args: argparse.Namespace) -> int:
     from lander.perception.frame import Perception
 
     mission = _load(args.config) if args.config else MissionConfig()
+    if not Path(args.image).is_file():  # checked first: OpenCV would print its own warning
+        _err(f"cannot read image {args.image!r}: no such file")
+        return EXIT_BAD_INPUT
     raw = cv2.imread(args.image, cv2.IMREAD_GRAYSCALE)
     if raw is None:
-        _err(f"cannot read image {args.image!r} (missing, or not an image OpenCV can decode)")
+        _err(f"cannot read image {args.image!r} (not an image OpenCV can decode)")
         return EXIT_BAD_INPUT
     perception = Perception(mission)
     result = perception.process(np.asarray(raw, np.uint8), 0.0, None)

@@ -1,11 +1,13 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
 
+from lander.cli import main
 from lander.config import MissionConfig
 from lander.frames import Attitude
 from lander.perception.detector import MarkerDetection
@@ -189,3 +191,15 @@ def test_our_ippe_gives_opencvs_candidates(perception: Perception, scenes) -> No
         assert np.abs(t - tvecs[0].ravel()).max() < 1e-4 * np.linalg.norm(t)
         compared += 1
     assert compared >= 30
+
+
+def test_cli_detect_refuses_a_missing_or_undecodable_image(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["detect", str(tmp_path / "missing.png")]) == 2
+    assert "no such file" in capsys.readouterr().err
+    junk = tmp_path / "junk.png"
+    junk.write_bytes(b"not a png")
+    assert main(["detect", str(junk)]) == 2
+    err = capsys.readouterr().err
+    assert "not an image" in err and "Traceback" not in err
