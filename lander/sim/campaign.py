@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from lander.config import MissionConfig
+from lander.perception.frame import Perception
 from lander.sim.lockstep import RunResult, run_landing
 
 
@@ -47,6 +48,9 @@ def run_seeds(
             if progress:
                 progress(i + 1, len(seeds))
         return results
+    # Compile (or load) perception's kernels here once: forked workers inherit them, instead of
+    # each compiling for ~12 s on a machine's first run and writing the same cache at once.
+    Perception(mission)
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         for i, r in enumerate(pool.map(_one, [(mission, s, record_dir) for s in seeds])):
             results.append(r)
