@@ -31,25 +31,10 @@ Mat = NDArray[np.float64]
 ROT_FRD_CAM_DOWN: Mat = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
 
 
-def rot_x(angle_rad: float) -> Mat:
-    c, s = math.cos(angle_rad), math.sin(angle_rad)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-
-
-def rot_y(angle_rad: float) -> Mat:
-    c, s = math.cos(angle_rad), math.sin(angle_rad)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
-def rot_z(angle_rad: float) -> Mat:
-    c, s = math.cos(angle_rad), math.sin(angle_rad)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 def rot_from_rpy(roll_rad: float, pitch_rad: float, yaw_rad: float) -> Mat:
     """ZYX (yaw, then pitch, then roll) rotation: body→parent for aerospace Euler angles.
 
-    Written out (= rot_z(yaw) @ rot_y(pitch) @ rot_x(roll)): it runs once per frame and per tick.
+    Written out as the product Rz(yaw)·Ry(pitch)·Rx(roll): it runs once per frame and per tick.
     """
     cr, sr = math.cos(roll_rad), math.sin(roll_rad)
     cp, sp = math.cos(pitch_rad), math.sin(pitch_rad)

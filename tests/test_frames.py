@@ -10,9 +10,6 @@ from lander.frames import (
     point_frd_to_ned_offset,
     rot_from_quaternion,
     rot_from_rpy,
-    rot_x,
-    rot_y,
-    rot_z,
     rpy_from_rot,
 )
 
@@ -38,10 +35,25 @@ def test_tilted_vehicle_gets_true_ned_offset() -> None:
     assert np.allclose(point_frd_to_ned_offset(offset_frd, att), offset_ned)
 
 
+def _rot_x(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def _rot_y(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def _rot_z(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
 def test_written_out_rotation_is_yaw_pitch_roll() -> None:
     rng = np.random.default_rng(1)
     for roll, pitch, yaw in rng.uniform(-math.pi, math.pi, (50, 3)):
-        product = rot_z(yaw) @ rot_y(pitch) @ rot_x(roll)
+        product = _rot_z(yaw) @ _rot_y(pitch) @ _rot_x(roll)
         assert np.allclose(rot_from_rpy(roll, pitch, yaw), product, atol=1e-12)
 
 

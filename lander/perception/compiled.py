@@ -22,7 +22,8 @@ _F = TypeVar("_F", bound=Callable[..., Any])
 
 
 def compiled(fn: _F) -> _F:
-    """``fn`` compiled without the GIL; cached on disk (about 4 s once per machine, then 0.15 s)."""
+    """``fn`` compiled without the GIL and cached on disk (all of perception's kernels: about
+    12 s once per machine, then about 0.2 s to load)."""
     return cast(_F, numba.njit(cache=True, nogil=True)(fn))
 
 
@@ -75,7 +76,8 @@ def _inverse_spd(a: NDArray[np.float64]) -> tuple[bool, NDArray[np.float64]]:
             for k in range(j, i):
                 s -= low[i, k] * inv_low[k, j]
             inv_low[i, j] = s / low[i, i]
-    return True, matmul(np.ascontiguousarray(inv_low.T), inv_low)  # compiled below, resolved at first call
+    # matmul is compiled below; numba resolves it at this kernel's first call
+    return True, matmul(np.ascontiguousarray(inv_low.T), inv_low)
 
 
 inverse_spd = compiled(_inverse_spd)

@@ -20,7 +20,7 @@ from lander.perception.compiled import compiled, inverse_spd, matmul, matvec, ro
 
 # refine_pose returns one flat array (one allocation, one return value); these index it
 OUT_STATUS, OUT_RMS = 0, 1
-STATUS_OK, STATUS_ILL_CONDITIONED, STATUS_BEHIND, STATUS_FACING_AWAY = 0.0, 1.0, 2.0, 3.0
+STATUS_ILL_CONDITIONED, STATUS_BEHIND, STATUS_FACING_AWAY = 1.0, 2.0, 3.0  # 0.0: a good pose
 OUT_POSITION_CAM = slice(2, 5)
 OUT_ROT_CAM_PAD = slice(5, 14)
 OUT_COV_CAM = slice(14, 23)

@@ -305,7 +305,11 @@ class McapRecorder:
             self._fail(f"recorder error: {exc!r}")
 
     def _add(self, topic: str, log_s: float, publish_s: float, body: dict[str, Any]) -> None:
-        data = json.dumps(body, separators=(",", ":"), allow_nan=True).encode()
+        self._add_encoded(
+            topic, log_s, publish_s, json.dumps(body, separators=(",", ":"), allow_nan=True).encode()
+        )
+
+    def _add_encoded(self, topic: str, log_s: float, publish_s: float, data: bytes) -> None:
         self._writer.add_message(self._channels[topic], _ns(log_s), data, _ns(publish_s))
         self.messages += 1
 
@@ -375,10 +379,7 @@ class McapRecorder:
             separators=(",", ":"),
         )
         data = b"".join((head[:-1].encode(), b',"data":"', base64.b64encode(buf.tobytes()), b'"}'))
-        self._writer.add_message(
-            self._channels["/camera/image"], _ns(frame.received_s), data, _ns(frame.capture_time_s)
-        )
-        self.messages += 1
+        self._add_encoded("/camera/image", frame.received_s, frame.capture_time_s, data)
         green = {"r": 0.1, "g": 0.9, "b": 0.2, "a": 1.0}
         polys, texts = [], []
         for m in result.markers:
