@@ -69,28 +69,40 @@ def bench_sim_speed() -> None:
     print(f"lockstep simulator, full landing at 848x480 30 fps, one core: {sims / walls:.1f}x real time")
 
 
+def _recorded_ratio(mission: MissionConfig, path: Path) -> tuple[float, float, float]:
+    """CPU per tick recorded ÷ plain (best of three interleaved pairs: noise hits both alike), the
+    writer thread's own CPU as a share of a plain tick, and the plain tick's CPU in seconds."""
+    from lander.record.mcap_recorder import McapRecorder
+
+    plain, recorded, writer = [], [], []
+    for _ in range(3):
+        t0 = time.process_time()
+        r = run_landing(mission, 0)
+        plain.append((time.process_time() - t0) / r.ticks)
+        rec = McapRecorder.open(path, mission, drop_frames=False)
+        rec.start()
+        t0 = time.process_time()
+        r = run_landing(mission, 0, recorder=rec)
+        rec.close_sync()
+        recorded.append((time.process_time() - t0) / r.ticks)
+        writer.append(rec.writer_cpu_s / r.ticks)
+    return min(recorded) / min(plain), min(writer) / min(plain), min(plain)
+
+
 def bench_recording() -> None:
     import tempfile
 
-    from lander.record.mcap_recorder import McapRecorder
     from lander.record.reader import read_log
     from lander.record.replay import replay
 
     mission = load_mission(Path(__file__).resolve().parents[1] / "missions/thesis_moving_1mps.yaml")
+    raw = mission.model_copy(
+        update={"recording": mission.recording.model_copy(update={"lossless_frames": True})}
+    )
     with tempfile.TemporaryDirectory() as tmp:
-        plain, recorded = [], []
         path = Path(tmp) / "bench.mcap"
-        for _ in range(2):  # interleaved, so machine noise hits both alike
-            t0 = time.process_time()
-            r = run_landing(mission, 0)
-            plain.append((time.process_time() - t0) / r.ticks)
-            rec = McapRecorder.open(path, mission, drop_frames=False)
-            rec.start()
-            t0 = time.process_time()
-            r = run_landing(mission, 0, recorder=rec)
-            rec.close_sync()
-            recorded.append((time.process_time() - t0) / r.ticks)
-        ratio = min(recorded) / min(plain)
+        raw_ratio, raw_writer, _ = _recorded_ratio(raw, path)
+        ratio, writer, plain_s = _recorded_ratio(mission, path)
         # The floor under that ratio: encoding one frame, against the same plain tick.
         from lander.sim.lockstep import World
 
@@ -99,8 +111,10 @@ def bench_recording() -> None:
         params = [int(cv2.IMWRITE_JPEG_QUALITY), mission.recording.jpeg_quality]
         t_jpeg = _best_of(lambda: [cv2.imencode(".jpg", image, params) for _ in range(20)]) / 20
         print(
-            f"recording (every frame as JPEG q{mission.recording.jpeg_quality}), CPU per tick: {ratio:.3f}x; "
-            f"JPEG encoding alone is {t_jpeg / min(plain):.2f} of a plain tick"
+            "lockstep recording, every frame, CPU per tick with / without: "
+            f"JPEG q{mission.recording.jpeg_quality} {ratio:.3f}x (the writer thread alone {writer:.2f} "
+            f"of a plain tick; JPEG encoding alone {t_jpeg / plain_s:.2f}); "
+            f"raw frames {raw_ratio:.3f}x (writer {raw_writer:.2f})"
         )
         log = read_log(path)
         speeds = [replay(log).replay_speed_x for _ in range(3)]
@@ -112,34 +126,65 @@ def bench_recording() -> None:
 
 
 def bench_live_recording() -> None:
-    """The same comparison on `lander fly` against the built-in fake PX4 (real time, MAVSDK)."""
+    """The same comparison on `lander fly` in real time, against the fake PX4 run as its own process
+    (`lander sim-vehicle`), as a real autopilot would be: the CPU is lander's alone — MAVSDK,
+    camera (rendered in-process, standing in for capture), perception, control, and the recorder."""
     import asyncio
+    import signal
+    import subprocess
     import tempfile
 
     from lander.app import Flight
     from lander.record.mcap_recorder import McapRecorder
 
-    mission = load_mission(Path(__file__).resolve().parents[1] / "missions/sim-stationary.yaml")
+    root = Path(__file__).resolve().parents[1]
+    source = root / "missions/sim-stationary.yaml"
+    mission = load_mission(source)
+    assert mission.sim is not None
+    mission = mission.model_copy(update={"sim": mission.sim.model_copy(update={"vehicle": "external"})})
 
-    async def fly(record: Path | None) -> tuple[float, int, str]:
+    async def flight(record: Path | None) -> tuple[float, float, str]:
         recorder = None
         if record is not None:
             recorder = McapRecorder.open(record, mission)
             recorder.start()
-        flight = Flight(mission, recorder=recorder)
         t0 = time.process_time()
-        summary = await flight.run()
+        summary = await Flight(mission, recorder=recorder).run()
         cpu = time.process_time() - t0
+        writer = 0.0
         if recorder is not None:
             await recorder.close()
-        return cpu / max(summary.ticks, 1), summary.ticks, summary.outcome
+            writer = recorder.writer_cpu_s
+        ticks = max(summary.ticks, 1)
+        return cpu / ticks, writer / ticks, summary.outcome
 
+    def fly(record: Path | None) -> tuple[float, float, str]:
+        vehicle = subprocess.Popen(
+            [sys.executable, "-m", "lander.cli", "sim-vehicle", "--config", str(source)],
+            cwd=root,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        try:
+            return asyncio.run(flight(record))
+        finally:
+            vehicle.send_signal(signal.SIGINT)
+            vehicle.wait()
+
+    plain, recorded, writer, outcomes = [], [], [], []
     with tempfile.TemporaryDirectory() as tmp:
-        plain_cpu, _, plain_out = asyncio.run(fly(None))
-        rec_cpu, _, rec_out = asyncio.run(fly(Path(tmp) / "live.mcap"))
+        for _ in range(3):
+            p, _, out_p = fly(None)
+            r, w, out_r = fly(Path(tmp) / "live.mcap")
+            plain.append(p)
+            recorded.append(r)
+            writer.append(w)
+            outcomes += [out_p, out_r]
     print(
-        f"live flight on the fake PX4 (its physics and camera rendering in the same process), CPU per tick "
-        f"with recording / without: {rec_cpu / plain_cpu:.3f}x ({plain_out}, {rec_out})"
+        f"live flight against the fake PX4 in its own process, every frame as JPEG, CPU per tick with / "
+        f"without recording: {min(recorded) / min(plain):.3f}x (the writer thread alone "
+        f"{min(writer) / min(plain):.2f} of a plain tick of {1e3 * min(plain):.1f} ms; "
+        f"outcomes {sorted(set(outcomes))})"
     )
 
 

@@ -486,8 +486,12 @@ class RecordingConfig(_Model):
     enabled: bool = True
     directory: str = "runs"
     jpeg_quality: Annotated[int, Field(ge=1, le=100)] = 80
-    frame_every_n: Annotated[int, Field(ge=1)] = 1
-    lossless_frames: bool = False
+    frame_every_n: Annotated[int, Field(ge=1)] = Field(1, description="record every Nth frame's image")
+    lossless_frames: bool = Field(
+        False,
+        description="record the camera's own pixels (foxglove.RawImage, uncompressed: 12 MB/s at "
+        "848x480 30 fps) instead of JPEG; replay from frames is then exact",
+    )
 
 
 class MissionConfig(_Model):

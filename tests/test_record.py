@@ -12,6 +12,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
 from mcap.reader import make_reader
@@ -50,6 +51,13 @@ def lossless_log(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, RunRes
     return path, result
 
 
+@pytest.fixture(scope="module")
+def jpeg_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("rec") / "jpeg.mcap"
+    _record(path, _mission(lossless=False))
+    return path
+
+
 def test_every_lockstep_tick_is_in_the_file(lossless_log: tuple[Path, RunResult]) -> None:
     path, result = lossless_log
     assert result.outcome == "landed"
@@ -61,16 +69,46 @@ def test_every_lockstep_tick_is_in_the_file(lossless_log: tuple[Path, RunResult]
     assert len(log.topic("/camera/image")) == result.frames
 
 
-def test_channels_carry_the_schemas_foxglove_expects(lossless_log: tuple[Path, RunResult]) -> None:
-    path, _ = lossless_log
+def _protobuf_class(schema_name: str, schema_data: bytes) -> Any:
+    """Google's own protobuf runtime reads our hand-written descriptor, as Foxglove would."""
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+
+    pool = descriptor_pool.DescriptorPool()
+    for file in descriptor_pb2.FileDescriptorSet.FromString(schema_data).file:
+        pool.Add(file)
+    return message_factory.GetMessageClass(pool.FindMessageTypeByName(schema_name))
+
+
+# Foxglove's field numbers and types (foxglove-sdk schemas/proto/foxglove/*.proto)
+_FOXGLOVE_PROTO_FIELDS = {
+    "foxglove.CompressedImage": {"timestamp": (1, 11), "frame_id": (4, 9), "data": (2, 12), "format": (3, 9)},
+    "foxglove.RawImage": {
+        "timestamp": (1, 11),
+        "frame_id": (7, 9),
+        "width": (2, 7),
+        "height": (3, 7),
+        "encoding": (4, 9),
+        "step": (5, 7),
+        "data": (6, 12),
+    },
+}
+
+
+@pytest.mark.parametrize("lossless", [True, False], ids=["raw", "jpeg"])
+def test_channels_carry_the_schemas_foxglove_expects(
+    lossless: bool, lossless_log: tuple[Path, RunResult], jpeg_log: Path
+) -> None:
+    path = lossless_log[0] if lossless else jpeg_log
     with path.open("rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
         assert summary is not None
         by_topic = {c.topic: c for c in summary.channels.values()}
-        assert set(by_topic) == set(TOPICS)
+        assert set(by_topic) == set(TOPICS) | {"/camera/image"}
         for topic, channel in by_topic.items():
             schema = summary.schemas[channel.schema_id]
+            if topic == "/camera/image":
+                continue
             assert schema.name == TOPICS[topic]
             assert channel.message_encoding == "json"
             assert schema.encoding == "jsonschema"
@@ -78,17 +116,34 @@ def test_channels_carry_the_schemas_foxglove_expects(lossless_log: tuple[Path, R
             assert body["title"] == schema.name
             if schema.name in FOXGLOVE:
                 assert body["properties"].keys() == FOXGLOVE[schema.name]["properties"].keys()
+        image = by_topic["/camera/image"]
+        image_schema = summary.schemas[image.schema_id]
+        assert image.message_encoding == "protobuf" and image_schema.encoding == "protobuf"
+        assert image_schema.name == ("foxglove.RawImage" if lossless else "foxglove.CompressedImage")
+        image_class = _protobuf_class(image_schema.name, image_schema.data)
+        fields = {f.name: (f.number, f.type) for f in image_class.DESCRIPTOR.fields}
+        assert fields == _FOXGLOVE_PROTO_FIELDS[image_schema.name]
         # the well-known messages have the fields Foxglove reads
+        images = 0
         for _, channel, message in reader.iter_messages(topics=["/camera/image", "/camera/markers", "/tf"]):
-            body = json.loads(message.data)
             if channel.topic == "/camera/image":
-                assert (
-                    body["format"] == "png" and body["data"] and {"sec", "nsec"} <= body["timestamp"].keys()
-                )
-            elif channel.topic == "/camera/markers":
+                decoded = image_class.FromString(message.data)
+                assert decoded.frame_id == "camera"
+                assert decoded.timestamp.seconds * 10**9 + decoded.timestamp.nanos == message.publish_time
+                assert message.sequence > 0  # the frame's sequence, which /camera/frame also carries
+                if lossless:
+                    assert (decoded.encoding, decoded.width, decoded.height) == ("mono8", 848, 480)
+                    assert len(decoded.data) == decoded.step * decoded.height
+                else:
+                    assert decoded.format == "jpeg" and decoded.data[:2] == b"\xff\xd8"
+                images += 1
+                continue
+            body = json.loads(message.data)
+            if channel.topic == "/camera/markers":
                 assert all(len(p["points"]) == 4 for p in body["points"])
             else:
                 assert body["transforms"][0]["parent_frame_id"] == "world"
+        assert images > 0
         metadata = {m.name: m.metadata for m in reader.iter_metadata()}
     assert {"lander", "mission", "calibration", "run"} <= metadata.keys()
     assert metadata["lander"]["git_revision"]
@@ -116,10 +171,8 @@ def test_replay_with_a_changed_config_reports_where_it_diverges(lossless_log: tu
     assert report.max_setpoint_diff_mps > 0.0
 
 
-def test_jpeg_frames_replay_reports_the_divergence(tmp_path: Path) -> None:
-    path = tmp_path / "jpeg.mcap"
-    _record(path, _mission(lossless=False))
-    log = read_log(path)
+def test_jpeg_frames_replay_reports_the_divergence(jpeg_log: Path) -> None:
+    log = read_log(jpeg_log)
     assert replay(log, source="detections").diverged_ticks == 0
     frames = replay(log, source="frames")
     assert frames.frames_reprocessed > 0  # ran; JPEG changes what the detector sees
@@ -247,3 +300,41 @@ def test_replay_and_plot_commands_report_bad_files_without_a_traceback(
     assert "not a readable MCAP flight log" in capsys.readouterr().err
     assert main(["plot", str(tmp_path / "missing.mcap"), "--out", str(tmp_path / "p")]) == 2
     assert "no such file" in capsys.readouterr().err
+
+
+def test_json_records_are_strict_json_and_carry_nan_back() -> None:
+    """NaN (an attitude not yet received) is written as null, which strict readers accept and
+    replay reads back as NaN; every other float comes back bit for bit."""
+    import math
+
+    import numpy as np
+
+    from lander.frames import Attitude
+    from lander.record.codec import decode_json, encode_json, telemetry_from_json, telemetry_to_json
+    from lander.telemetry import FlightMode, LandedState, Telemetry
+
+    tel = Telemetry(
+        0.1 + 0.2,
+        (1e-17, -2.5e300, 1.0 / 3.0),
+        (float(np.float64(0.7)), 0.0, -0.0),
+        Attitude(math.nan, math.nan, math.nan),
+        True,
+        LandedState.IN_AIR,
+        FlightMode.OFFBOARD,
+    )
+    data = encode_json(telemetry_to_json(tel))
+
+    def no_constants(name: str) -> None:
+        raise AssertionError(f"non-JSON constant {name}")
+
+    json.loads(data, parse_constant=no_constants)
+    back = telemetry_from_json(decode_json(data))
+    assert all(
+        math.isnan(x) for x in (back.attitude.roll_rad, back.attitude.pitch_rad, back.attitude.yaw_rad)
+    )
+    assert (back.time_s, back.position_ned_m, back.velocity_ned_mps) == (
+        tel.time_s,
+        tel.position_ned_m,
+        tel.velocity_ned_mps,
+    )
+    assert math.copysign(1.0, back.velocity_ned_mps[2]) == -1.0

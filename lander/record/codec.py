@@ -1,14 +1,18 @@
 """Exact JSON forms of what crosses the pipeline: telemetry, perception results, setpoints.
 
-Floats go through ``repr`` (Python's JSON does), so a value read back is bit-for-bit the value
-written: replay from detections can then diverge by exactly zero.
+Written by orjson, whose floats are the shortest text that reads back to the same double (as
+Python's ``repr``), so a value read back is bit-for-bit the value written: replay from detections
+can then diverge by exactly zero.  JSON has no NaN: it is written as null and read back as NaN.
+Arrays stay numpy arrays until :func:`encode_json`, which writes them without a Python list.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
+import orjson
 
 from lander.frames import Attitude
 from lander.fsm import Transition
@@ -17,9 +21,24 @@ from lander.perception.frame import FrameResult
 from lander.perception.pose import PadFix, Rejection
 from lander.telemetry import Command, FlightMode, LandedState, Setpoint, Telemetry
 
+_OPTIONS = orjson.OPT_SERIALIZE_NUMPY
+
+
+def encode_json(body: dict[str, Any]) -> bytes:
+    return orjson.dumps(body, option=_OPTIONS)
+
+
+def decode_json(data: bytes) -> Any:
+    return orjson.loads(data)
+
 
 def _arr(a: Any) -> Any:
-    return np.asarray(a, np.float64).tolist()
+    return np.ascontiguousarray(a, np.float64)
+
+
+def _num(x: Any) -> float:
+    """A recorded number; null is how a NaN was written."""
+    return math.nan if x is None else float(x)
 
 
 def telemetry_to_json(t: Telemetry) -> dict[str, Any]:
@@ -39,14 +58,14 @@ def telemetry_to_json(t: Telemetry) -> dict[str, Any]:
 def telemetry_from_json(d: dict[str, Any]) -> Telemetry:
     p, v, a = d["position_ned_m"], d["velocity_ned_mps"], d["attitude_rpy_rad"]
     return Telemetry(
-        time_s=float(d["time_s"]),
-        position_ned_m=(float(p[0]), float(p[1]), float(p[2])),
-        velocity_ned_mps=(float(v[0]), float(v[1]), float(v[2])),
-        attitude=Attitude(float(a[0]), float(a[1]), float(a[2])),
+        time_s=_num(d["time_s"]),
+        position_ned_m=(_num(p[0]), _num(p[1]), _num(p[2])),
+        velocity_ned_mps=(_num(v[0]), _num(v[1]), _num(v[2])),
+        attitude=Attitude(_num(a[0]), _num(a[1]), _num(a[2])),
         armed=bool(d["armed"]),
         landed_state=LandedState(d["landed_state"]),
         flight_mode=FlightMode(d["flight_mode"]),
-        battery_fraction=float(d["battery_fraction"]),
+        battery_fraction=_num(d["battery_fraction"]),
     )
 
 
@@ -94,25 +113,25 @@ def frame_result_from_json(d: dict[str, Any]) -> FrameResult:
     f = d.get("fix")
     if f is not None:
         fix = PadFix(
-            capture_time_s=float(f["capture_time_s"]),
+            capture_time_s=_num(f["capture_time_s"]),
             markers=tuple(_marker_from_json(m) for m in f["markers"]),
             position_cam_m=np.asarray(f["position_cam_m"], np.float64),
             rot_cam_pad=np.asarray(f["rot_cam_pad"], np.float64),
             covariance_cam_m2=np.asarray(f["covariance_cam_m2"], np.float64),
-            yaw_cam_deg=float(f["yaw_cam_deg"]),
+            yaw_cam_deg=_num(f["yaw_cam_deg"]),
             position_frd_m=np.asarray(f["position_frd_m"], np.float64),
-            yaw_frd_deg=float(f["yaw_frd_deg"]),
+            yaw_frd_deg=_num(f["yaw_frd_deg"]),
             offset_ned_m=np.asarray(f["offset_ned_m"], np.float64),
             covariance_ned_m2=np.asarray(f["covariance_ned_m2"], np.float64),
-            yaw_ned_deg=float(f["yaw_ned_deg"]),
-            reprojection_error_px=float(f["reprojection_error_px"]),
+            yaw_ned_deg=_num(f["yaw_ned_deg"]),
+            reprojection_error_px=_num(f["reprojection_error_px"]),
             markers_used=int(f["markers_used"]),
-            largest_marker_px=float(f["largest_marker_px"]),
+            largest_marker_px=_num(f["largest_marker_px"]),
         )
     rej = d.get("rejection")
     rejection = None if rej is None else Rejection(str(rej["reason"]), rej["reprojection_error_px"])
     return FrameResult(
-        capture_time_s=float(d["capture_time_s"]),
+        capture_time_s=_num(d["capture_time_s"]),
         markers=tuple(_marker_from_json(m) for m in d["markers"]),
         fix=fix,
         rejection=rejection,
@@ -129,7 +148,7 @@ def setpoint_from_json(d: dict[str, Any] | None) -> Setpoint | None:
     if d is None:
         return None
     v = d["velocity_ned_mps"]
-    return Setpoint((float(v[0]), float(v[1]), float(v[2])), float(d["yaw_deg"]))
+    return Setpoint((_num(v[0]), _num(v[1]), _num(v[2])), _num(d["yaw_deg"]))
 
 
 def transition_to_json(t: Transition | None) -> dict[str, Any] | None:

@@ -10,7 +10,6 @@ failing disk stops the recording, not the flight.
 
 from __future__ import annotations
 
-import base64
 import collections
 import contextlib
 import json
@@ -32,14 +31,16 @@ from lander.config import MissionConfig
 from lander.frames import Attitude, quaternion_from_rpy
 from lander.perception.frame import FrameResult
 from lander.pipeline import TickInputs, TickOutput
+from lander.record import protobuf
 from lander.record.base import TickTimings
 from lander.record.codec import (
+    encode_json,
     frame_result_to_json,
     setpoint_to_json,
     telemetry_to_json,
     transition_to_json,
 )
-from lander.record.schemas import FORMAT_VERSION, TOPICS, schema_bytes
+from lander.record.schemas import FORMAT_VERSION, IMAGE_TOPIC, TOPICS, image_schema, schema_bytes
 from lander.sim.camera import CameraView
 from lander.telemetry import Setpoint, Telemetry
 
@@ -110,6 +111,7 @@ class McapRecorder:
         self.messages = 0
         self.ticks_written = 0
         self.frames_written = 0
+        self.writer_cpu_s = 0.0  # the writer thread's own CPU time, once it has finished
         self._frame_every_n = mission.recording.frame_every_n
         self._lossless = mission.recording.lossless_frames
         self._jpeg_params = [int(cv2.IMWRITE_JPEG_QUALITY), mission.recording.jpeg_quality]
@@ -145,13 +147,18 @@ class McapRecorder:
     ) -> McapRecorder:
         """A recorder on an open binary stream (``path`` names it in messages)."""
         p = path
-        # LZ4: a tenth of zstd's CPU; most bytes are JPEG, which neither compresses.
-        writer = Writer(stream, compression=CompressionType.LZ4, chunk_size=1024 * 1024)
+        # LZ4: a tenth of zstd's CPU; most bytes are JPEG, which neither compresses.  Raw frames
+        # go uncompressed: sensor noise leaves LZ4 nothing to gain, at a third of the frame's cost.
+        compression = CompressionType.NONE if mission.recording.lossless_frames else CompressionType.LZ4
+        writer = Writer(stream, compression=compression, chunk_size=1024 * 1024)
         writer.start(profile="", library=f"lander {__version__}")
         rec = cls(p, writer, stream, mission, drop_frames)
         for topic, schema in TOPICS.items():
             schema_id = writer.register_schema(schema, "jsonschema", schema_bytes(schema))
             rec._channels[topic] = writer.register_channel(topic, "json", schema_id)
+        image = image_schema(mission.recording.lossless_frames)
+        schema_id = writer.register_schema(image, "protobuf", protobuf.schema_data(image))
+        rec._channels[IMAGE_TOPIC] = writer.register_channel(IMAGE_TOPIC, "protobuf", schema_id)
         intr = mission.camera.intrinsics
         writer.add_metadata(
             "lander",
@@ -207,9 +214,11 @@ class McapRecorder:
         await asyncio.to_thread(self.close_sync)
 
     def report_lines(self) -> list[str]:
+        per_tick_ms = 1e3 * self.writer_cpu_s / max(self.ticks_written, 1)
         lines = [
             f"recorded {self.ticks_written} ticks, {self.frames_written} frames "
-            f"({self.frames_dropped} frames dropped) to {self.path}"
+            f"({self.frames_dropped} frames dropped) to {self.path}; the writer used "
+            f"{per_tick_ms:.2f} ms of CPU per tick"
         ]
         if self._failed:
             lines.append(f"recording stopped early: {self._failed}")
@@ -284,8 +293,8 @@ class McapRecorder:
             records, frames = self._records, self._frames
             while records:
                 self._write_safely(records.popleft())
-            # frames after the records they belong with; at most a few per pass until closing
-            for _ in range(len(frames) if done else min(len(frames), 4)):
+            # frames after the records they belong with: those queued now, not any arriving meanwhile
+            for _ in range(len(frames)):
                 self._write_safely(frames.popleft())
             if time.monotonic() - last_flush >= _FLUSH_EVERY_S and self._failed is None:
                 try:
@@ -293,6 +302,7 @@ class McapRecorder:
                 except OSError as exc:
                     self._fail(f"disk write failed: {exc.strerror or exc}")
                 last_flush = time.monotonic()
+        self.writer_cpu_s = time.thread_time()  # this thread's CPU since it started
 
     def _write_safely(self, item: tuple[Any, ...]) -> None:
         if self._failed is not None:
@@ -305,12 +315,12 @@ class McapRecorder:
             self._fail(f"recorder error: {exc!r}")
 
     def _add(self, topic: str, log_s: float, publish_s: float, body: dict[str, Any]) -> None:
-        self._add_encoded(
-            topic, log_s, publish_s, json.dumps(body, separators=(",", ":"), allow_nan=True).encode()
-        )
+        self._add_encoded(topic, log_s, publish_s, encode_json(body))
 
-    def _add_encoded(self, topic: str, log_s: float, publish_s: float, data: bytes) -> None:
-        self._writer.add_message(self._channels[topic], _ns(log_s), data, _ns(publish_s))
+    def _add_encoded(
+        self, topic: str, log_s: float, publish_s: float, data: bytes, sequence: int = 0
+    ) -> None:
+        self._writer.add_message(self._channels[topic], _ns(log_s), data, _ns(publish_s), sequence)
         self.messages += 1
 
     def _write(self, item: tuple[Any, ...]) -> None:
@@ -364,22 +374,22 @@ class McapRecorder:
             )
 
     def _write_image(self, frame: Frame, result: FrameResult) -> None:
+        stamp_ns = _ns(frame.capture_time_s)
+        image = np.ascontiguousarray(frame.image)
         if self._lossless:
-            ok, buf = cv2.imencode(".png", frame.image, [int(cv2.IMWRITE_PNG_COMPRESSION), 1])
-            fmt = "png"
+            height, width = image.shape[:2]
+            encoding = "mono8" if image.ndim == 2 else "bgr8"
+            data = protobuf.raw_image(
+                stamp_ns, "camera", width, height, encoding, image.strides[0], image.data.cast("B")
+            )
         else:
-            ok, buf = cv2.imencode(".jpg", frame.image, self._jpeg_params)
-            fmt = "jpeg"
-        if not ok:
-            return
+            ok, buf = cv2.imencode(".jpg", image, self._jpeg_params)
+            if not ok:
+                return
+            data = protobuf.compressed_image(stamp_ns, "camera", buf.data.cast("B"), "jpeg")
+        # the frame's sequence rides in the MCAP message's own sequence field: Foxglove's schema has none
+        self._add_encoded(IMAGE_TOPIC, frame.received_s, frame.capture_time_s, data, frame.sequence)
         stamp = _stamp(frame.capture_time_s)
-        # The base64 text needs no escaping: splicing it in spares json.dumps a 40 kB scan.
-        head = json.dumps(
-            {"timestamp": stamp, "frame_id": "camera", "format": fmt, "sequence": frame.sequence},
-            separators=(",", ":"),
-        )
-        data = b"".join((head[:-1].encode(), b',"data":"', base64.b64encode(buf.tobytes()), b'"}'))
-        self._add_encoded("/camera/image", frame.received_s, frame.capture_time_s, data)
         green = {"r": 0.1, "g": 0.9, "b": 0.2, "a": 1.0}
         polys, texts = [], []
         for m in result.markers:

@@ -7,7 +7,6 @@ different format version of lander wrote, is refused with a message saying so.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -15,6 +14,8 @@ from typing import Any
 from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
+from lander.record.codec import decode_json
+from lander.record.protobuf import ProtobufError, decode_image
 from lander.record.schemas import FORMAT_VERSION
 
 
@@ -30,7 +31,7 @@ class FlightLog:
     channels: dict[int, Channel] = field(default_factory=dict)
     messages: dict[str, list[tuple[int, int, dict[str, Any]]]] = field(
         default_factory=dict
-    )  # topic -> (log, pub, body)
+    )  # topic -> (log, pub, body); an image's body is {"sequence": n, "image": DecodedImage}
     truncated: str | None = None  # why reading stopped early, if it did
     message_count: int = 0
 
@@ -52,6 +53,20 @@ class FlightLog:
     def end_time_s(self) -> float | None:
         ticks = self.ticks
         return float(ticks[-1]["time_s"]) if ticks else None
+
+
+def _decode(log: FlightLog, channel: Channel, record: Message) -> dict[str, Any]:
+    if channel.message_encoding == "protobuf":
+        schema = log.schemas.get(channel.schema_id)
+        try:
+            image = decode_image(schema.name if schema else "", record.data)
+        except ProtobufError as exc:
+            raise ValueError(f"{channel.topic}: {exc}") from exc
+        return {"sequence": record.sequence, "image": image}
+    body = decode_json(record.data)
+    if not isinstance(body, dict):
+        raise ValueError(f"{channel.topic}: a message that is not a JSON object")
+    return body
 
 
 def read_log(path: str | Path, topics: set[str] | None = None) -> FlightLog:
@@ -77,7 +92,7 @@ def read_log(path: str | Path, topics: set[str] | None = None) -> FlightLog:
                     channel = out.channels.get(record.channel_id)
                     if channel is None or (topics is not None and channel.topic not in topics):
                         continue
-                    body = json.loads(record.data)
+                    body = _decode(out, channel, record)
                     out.messages.setdefault(channel.topic, []).append(
                         (record.log_time, record.publish_time, body)
                     )

@@ -8,7 +8,6 @@ code and config that made the log, both give zero divergence (frames: on a lossl
 
 from __future__ import annotations
 
-import base64
 import math
 import time
 from dataclasses import dataclass
@@ -22,6 +21,7 @@ from lander.frames import Attitude
 from lander.perception.frame import FrameResult, Perception, TrackingPerception
 from lander.pipeline import LandingPipeline, TickInputs
 from lander.record.codec import frame_result_from_json, setpoint_from_json, telemetry_from_json
+from lander.record.protobuf import DecodedImage
 from lander.record.reader import FlightLog, LogError
 
 
@@ -55,9 +55,13 @@ def mission_of(log: FlightLog) -> MissionConfig:
     return MissionConfig.model_validate_json(raw)
 
 
-def _decode(body: dict[str, Any]) -> np.ndarray[Any, np.dtype[np.uint8]] | None:
-    buf = np.frombuffer(base64.b64decode(body["data"]), np.uint8)
-    img = cv2.imdecode(buf, cv2.IMREAD_GRAYSCALE)
+def _decode(image: DecodedImage) -> np.ndarray[Any, np.dtype[np.uint8]] | None:
+    if image.image_format == "raw":
+        if image.encoding != "mono8" or image.step * image.height != len(image.data):
+            return None  # perception reads grey frames; a colour log would be a different camera
+        pixels = np.frombuffer(image.data, np.uint8).reshape(image.height, image.step)
+        return np.ascontiguousarray(pixels[:, : image.width])
+    img = cv2.imdecode(np.frombuffer(image.data, np.uint8), cv2.IMREAD_GRAYSCALE)
     return None if img is None else np.asarray(img, np.uint8)
 
 
@@ -70,7 +74,7 @@ def _reperceive(log: FlightLog, mission: MissionConfig) -> tuple[dict[int, Frame
     for f in frames:
         seq = int(f["sequence"])
         body = images.get(seq)
-        img = _decode(body) if body is not None else None
+        img = _decode(body["image"]) if body is not None else None
         if img is None:
             missing += 1
             continue

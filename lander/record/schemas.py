@@ -1,8 +1,9 @@
-"""Channel topics and their JSON schemas (encoding ``json``, schema encoding ``jsonschema``).
+"""Channel topics and their schemas.
 
-Foxglove reads these without plugins: its well-known schemas (``foxglove.*``) where one fits —
-images, marker annotations, transforms, poses, logs — and our own ``lander.*`` schemas for the
-rest.  Bytes (image data) travel base64-encoded, as Foxglove's JSON encoding expects.
+Foxglove reads all of them without plugins: its well-known schemas (``foxglove.*``) where one fits
+— images, marker annotations, transforms, poses, logs — and our own ``lander.*`` schemas for the
+rest.  Images are protobuf (:mod:`lander.record.protobuf`: bytes need no base64 there); every other
+channel is JSON (encoding ``json``, schema encoding ``jsonschema``), where NaN is written as null.
 """
 
 from __future__ import annotations
@@ -10,7 +11,17 @@ from __future__ import annotations
 import json
 from typing import Any
 
-FORMAT_VERSION = "2"  # bump when a replay-critical record changes shape
+from lander.record.protobuf import COMPRESSED_IMAGE, RAW_IMAGE
+
+FORMAT_VERSION = "3"  # bump when a replay-critical record changes shape
+
+IMAGE_TOPIC = "/camera/image"
+
+
+def image_schema(lossless: bool) -> str:
+    """A JPEG ``foxglove.CompressedImage``, or the camera's own pixels as ``foxglove.RawImage``."""
+    return RAW_IMAGE if lossless else COMPRESSED_IMAGE
+
 
 _TIME: dict[str, Any] = {
     "type": "object",
@@ -25,15 +36,6 @@ _POSE = {"type": "object", "properties": {"position": _VEC3, "orientation": _QUA
 _ANY_OBJECT: dict[str, Any] = {"type": "object"}
 
 FOXGLOVE: dict[str, dict[str, Any]] = {
-    "foxglove.CompressedImage": {
-        "type": "object",
-        "properties": {
-            "timestamp": _TIME,
-            "frame_id": {"type": "string"},
-            "data": {"type": "string", "contentEncoding": "base64"},
-            "format": {"type": "string"},
-        },
-    },
     "foxglove.ImageAnnotations": {
         "type": "object",
         "properties": {
@@ -104,9 +106,8 @@ FOXGLOVE: dict[str, dict[str, Any]] = {
     },
 }
 
-# topic -> schema name
+# JSON topic -> schema name (the image topic's schema depends on the recording config)
 TOPICS: dict[str, str] = {
-    "/camera/image": "foxglove.CompressedImage",
     "/camera/markers": "foxglove.ImageAnnotations",
     "/camera/frame": "lander.Frame",  # capture stamps and the attitude perception used: for replay
     "/perception/detection": "lander.Detection",
