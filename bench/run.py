@@ -69,60 +69,82 @@ def bench_sim_speed() -> None:
     print(f"lockstep simulator, full landing at 848x480 30 fps, one core: {sims / walls:.1f}x real time")
 
 
-def _recorded_ratio(mission: MissionConfig, path: Path) -> tuple[float, float, float]:
-    """CPU per tick recorded ÷ plain (best of three interleaved pairs: noise hits both alike), the
-    writer thread's own CPU as a share of a plain tick, and the plain tick's CPU in seconds."""
-    from lander.record.mcap_recorder import McapRecorder
+def _with(mission: MissionConfig, lossless: bool = False, mjpeg: bool = False) -> MissionConfig:
+    return mission.model_copy(
+        update={
+            "recording": mission.recording.model_copy(update={"lossless_frames": lossless}),
+            "camera": mission.camera.model_copy(update={"pixel_format": "mjpeg" if mjpeg else "grey"}),
+        }
+    )
 
-    plain, recorded, writer = [], [], []
-    for _ in range(3):
-        t0 = time.process_time()
-        r = run_landing(mission, 0)
-        plain.append((time.process_time() - t0) / r.ticks)
-        rec = McapRecorder.open(path, mission, drop_frames=False)
-        rec.start()
-        t0 = time.process_time()
-        r = run_landing(mission, 0, recorder=rec)
-        rec.close_sync()
-        recorded.append((time.process_time() - t0) / r.ticks)
-        writer.append(rec.writer_cpu_s / r.ticks)
-    return min(recorded) / min(plain), min(writer) / min(plain), min(plain)
+
+def _jpeg_encode_s(mission: MissionConfig) -> float:
+    """One frame's JPEG encoding: what recording adds per frame, or an MJPEG camera does itself."""
+    from lander.sim.lockstep import World
+
+    assert mission.sim is not None
+    image = World(mission, mission.sim, 0).render()
+    params = [int(cv2.IMWRITE_JPEG_QUALITY), mission.recording.jpeg_quality]
+    return _best_of(lambda: [cv2.imencode(".jpg", image, params) for _ in range(20)]) / 20
+
+
+def _report(
+    name: str, plain: list[float], recorded: list[float], writer: list[float], camera_s: float
+) -> str:
+    """Best CPU per tick recorded ÷ best plain (interleaved runs: noise hits both alike), the writer's
+    own CPU as a share of a plain tick, and — for an MJPEG camera, whose plain tick here includes the
+    simulated camera's own JPEG encoding (``camera_s`` per tick, hardware in a real camera) — the
+    ratio with that taken out of the plain tick."""
+    p, r, w = min(plain), min(recorded), min(writer)
+    out = f"{name} {r / p:.3f}x (writer alone {w / p:.2f} of a {1e3 * p:.2f} ms plain tick"
+    if camera_s > 0.0:
+        out += f"; {1 + (r - p) / (p - camera_s):.3f}x without the simulated camera's own encoding"
+    return out + ")"
 
 
 def bench_recording() -> None:
     import tempfile
 
+    from lander.record.mcap_recorder import McapRecorder
     from lander.record.reader import read_log
     from lander.record.replay import replay
 
     mission = load_mission(Path(__file__).resolve().parents[1] / "missions/thesis_moving_1mps.yaml")
-    raw = mission.model_copy(
-        update={"recording": mission.recording.model_copy(update={"lossless_frames": True})}
-    )
+    t_jpeg = _jpeg_encode_s(mission)
+    lines = []
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bench.mcap"
-        raw_ratio, raw_writer, _ = _recorded_ratio(raw, path)
-        ratio, writer, plain_s = _recorded_ratio(mission, path)
-        # The floor under that ratio: encoding one frame, against the same plain tick.
-        from lander.sim.lockstep import World
-
-        assert mission.sim is not None
-        image = World(mission, mission.sim, 0).render()
-        params = [int(cv2.IMWRITE_JPEG_QUALITY), mission.recording.jpeg_quality]
-        t_jpeg = _best_of(lambda: [cv2.imencode(".jpg", image, params) for _ in range(20)]) / 20
-        print(
-            "lockstep recording, every frame, CPU per tick with / without: "
-            f"JPEG q{mission.recording.jpeg_quality} {ratio:.3f}x (the writer thread alone {writer:.2f} "
-            f"of a plain tick; JPEG encoding alone {t_jpeg / plain_s:.2f}); "
-            f"raw frames {raw_ratio:.3f}x (writer {raw_writer:.2f})"
-        )
-        log = read_log(path)
-        speeds = [replay(log).replay_speed_x for _ in range(3)]
-        frames = replay(log, source="frames")
-        print(
-            f"replay of a landing: from detections {max(speeds):.0f}x real time, "
-            f"from frames {frames.replay_speed_x:.1f}x real time"
-        )
+        for name, m in (
+            ("JPEG", _with(mission)),
+            ("raw frames", _with(mission, lossless=True)),
+            ("MJPEG camera", _with(mission, mjpeg=True)),
+        ):
+            plain, recorded, writer = [], [], []
+            frames_per_tick = 1.0
+            for _ in range(3):
+                t0 = time.process_time()
+                r = run_landing(m, 0)
+                plain.append((time.process_time() - t0) / r.ticks)
+                rec = McapRecorder.open(path, m, drop_frames=False)
+                rec.start()
+                t0 = time.process_time()
+                r = run_landing(m, 0, recorder=rec)
+                rec.close_sync()
+                recorded.append((time.process_time() - t0) / r.ticks)
+                writer.append(rec.writer_cpu_s / r.ticks)
+                frames_per_tick = r.frames / r.ticks
+            camera_s = t_jpeg * frames_per_tick if m.camera.pixel_format == "mjpeg" else 0.0
+            lines.append(_report(name, plain, recorded, writer, camera_s))
+            if name == "JPEG":
+                lines[-1] += f", JPEG encoding alone {t_jpeg / min(plain):.2f} of it"
+                log = read_log(path)
+    print("lockstep recording, every frame, CPU per tick with / without: " + "; ".join(lines))
+    speeds = [replay(log).replay_speed_x for _ in range(3)]
+    frames = replay(log, source="frames")
+    print(
+        f"replay of a landing: from detections {max(speeds):.0f}x real time, "
+        f"from frames {frames.replay_speed_x:.1f}x real time"
+    )
 
 
 def bench_live_recording() -> None:
@@ -139,11 +161,12 @@ def bench_live_recording() -> None:
 
     root = Path(__file__).resolve().parents[1]
     source = root / "missions/sim-stationary.yaml"
-    mission = load_mission(source)
-    assert mission.sim is not None
-    mission = mission.model_copy(update={"sim": mission.sim.model_copy(update={"vehicle": "external"})})
+    base = load_mission(source)
+    assert base.sim is not None
+    base = base.model_copy(update={"sim": base.sim.model_copy(update={"vehicle": "external"})})
+    t_jpeg = _jpeg_encode_s(base)
 
-    async def flight(record: Path | None) -> tuple[float, float, str]:
+    async def flight(mission: MissionConfig, record: Path | None) -> tuple[float, float, float, str]:
         recorder = None
         if record is not None:
             recorder = McapRecorder.open(record, mission)
@@ -156,9 +179,9 @@ def bench_live_recording() -> None:
             await recorder.close()
             writer = recorder.writer_cpu_s
         ticks = max(summary.ticks, 1)
-        return cpu / ticks, writer / ticks, summary.outcome
+        return cpu / ticks, writer / ticks, summary.frames / ticks, summary.outcome
 
-    def fly(record: Path | None) -> tuple[float, float, str]:
+    def fly(mission: MissionConfig, record: Path | None) -> tuple[float, float, float, str]:
         vehicle = subprocess.Popen(
             [sys.executable, "-m", "lander.cli", "sim-vehicle", "--config", str(source)],
             cwd=root,
@@ -166,25 +189,28 @@ def bench_live_recording() -> None:
             stderr=subprocess.DEVNULL,
         )
         try:
-            return asyncio.run(flight(record))
+            return asyncio.run(flight(mission, record))
         finally:
             vehicle.send_signal(signal.SIGINT)
             vehicle.wait()
 
-    plain, recorded, writer, outcomes = [], [], [], []
+    lines, outcomes = [], set()
     with tempfile.TemporaryDirectory() as tmp:
-        for _ in range(3):
-            p, _, out_p = fly(None)
-            r, w, out_r = fly(Path(tmp) / "live.mcap")
-            plain.append(p)
-            recorded.append(r)
-            writer.append(w)
-            outcomes += [out_p, out_r]
+        for name, m in (("JPEG", _with(base)), ("MJPEG camera", _with(base, mjpeg=True))):
+            plain, recorded, writer, frames_per_tick = [], [], [], []
+            for _ in range(3):
+                p, _, fp, out_p = fly(m, None)
+                r, w, _frames, out_r = fly(m, Path(tmp) / "live.mcap")
+                plain.append(p)
+                recorded.append(r)
+                writer.append(w)
+                frames_per_tick.append(fp)
+                outcomes |= {out_p, out_r}
+            camera_s = t_jpeg * min(frames_per_tick) if name == "MJPEG camera" else 0.0
+            lines.append(_report(name, plain, recorded, writer, camera_s))
     print(
-        f"live flight against the fake PX4 in its own process, every frame as JPEG, CPU per tick with / "
-        f"without recording: {min(recorded) / min(plain):.3f}x (the writer thread alone "
-        f"{min(writer) / min(plain):.2f} of a plain tick of {1e3 * min(plain):.1f} ms; "
-        f"outcomes {sorted(set(outcomes))})"
+        "live flight against the fake PX4 in its own process, every frame, CPU per tick with / without "
+        f"recording: {'; '.join(lines)}; outcomes {sorted(outcomes)}"
     )
 
 

@@ -180,6 +180,12 @@ class CameraConfig(_Model):
     source: str = Field(
         "sim", description="'sim', a device index, /dev/videoN, a video file or a GStreamer pipeline"
     )
+    pixel_format: Literal["grey", "mjpeg"] = Field(
+        "grey",
+        description="mjpeg: ask the camera for MJPEG and keep its JPEG bytes, so recording stores "
+        "them instead of encoding every frame again (and replay from frames is exact); the simulated "
+        "camera then encodes at sim.camera.mjpeg_quality",
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -389,6 +395,9 @@ class SimCameraConfig(_Model):
         0.004, description="motion blur = image speed × exposure"
     )
     ground_texture: bool = True
+    mjpeg_quality: Annotated[int, Field(ge=1, le=100)] = Field(
+        80, description="the simulated camera's own JPEG quality, when camera.pixel_format is mjpeg"
+    )
 
 
 class SimTelemetryConfig(_Model):

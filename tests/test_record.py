@@ -338,3 +338,23 @@ def test_json_records_are_strict_json_and_carry_nan_back() -> None:
         tel.velocity_ned_mps,
     )
     assert math.copysign(1.0, back.velocity_ned_mps[2]) == -1.0
+
+
+def test_an_mjpeg_cameras_own_jpegs_are_recorded_and_replay_exactly(tmp_path: Path) -> None:
+    """The camera's bytes are stored as they came (even with lossless frames asked for: they are
+    what perception's images were decoded from), so replay from frames of a JPEG log is exact."""
+    base = _mission(lossless=True)
+    mission = base.model_copy(update={"camera": base.camera.model_copy(update={"pixel_format": "mjpeg"})})
+    path = tmp_path / "mjpeg.mcap"
+    result, _ = _record(path, mission)
+    assert result.outcome == "landed"
+    log = read_log(path)
+    images = log.topic("/camera/image")
+    assert len(images) == result.frames
+    assert {b["image"].image_format for b in images} == {"jpeg"}
+    assert {log.schemas[c.schema_id].name for c in log.channels.values() if c.topic == "/camera/image"} == {
+        "foxglove.CompressedImage"
+    }
+    report = replay(log, source="frames")
+    assert report.frames_reprocessed == result.frames
+    assert report.diverged_ticks == 0 and report.max_setpoint_diff_mps == 0.0

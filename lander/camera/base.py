@@ -1,22 +1,35 @@
-"""A frame with its capture timestamp, the frame-source protocol, and camera errors."""
+"""A frame with its capture timestamp, the frame-source protocol, camera errors, and MJPEG decoding."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Protocol
 
+import cv2
 import numpy as np
 from numpy.typing import NDArray
 
 
 @dataclass(frozen=True, slots=True)
 class Frame:
-    """One image.  ``capture_time_s`` is when it was exposed, ``received_s`` when lander got it."""
+    """One image.  ``capture_time_s`` is when it was exposed, ``received_s`` when lander got it.
+
+    ``jpeg`` is the camera's own JPEG of ``image`` when it sends MJPEG: the recorder stores those
+    bytes as they are (no second encoding), and replay decodes them back to ``image`` exactly.
+    """
 
     image: NDArray[np.uint8]
     capture_time_s: float
     received_s: float
     sequence: int
+    jpeg: bytes | None = None
+
+
+def decode_jpeg_grey(data: bytes) -> NDArray[np.uint8] | None:
+    """The grey image of a JPEG, or None if it is not one.  Camera sources and replay both decode
+    with this, so a replayed frame is bit for bit the image perception was given."""
+    img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_GRAYSCALE)
+    return None if img is None else np.asarray(img, np.uint8)
 
 
 class CameraError(Exception):

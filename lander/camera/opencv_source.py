@@ -8,11 +8,12 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
 
-from lander.camera.base import CameraError, Frame
+from lander.camera.base import CameraError, Frame, decode_jpeg_grey
 from lander.clock import Clock
 from lander.config import CameraConfig
 
@@ -26,6 +27,7 @@ class OpenCvSource:
         self._is_file = False
         self._next_due_s: float | None = None
         self._sequence = 0
+        self.corrupt_frames = 0
         self.frame_period_s = 1.0 / camera.frame_rate_hz
 
     def open(self) -> None:
@@ -53,29 +55,48 @@ class OpenCvSource:
             cap.set(cv2.CAP_PROP_FRAME_HEIGHT, intr.height_px)
             cap.set(cv2.CAP_PROP_FPS, self._cfg.frame_rate_hz)
             cap.set(cv2.CAP_PROP_BUFFERSIZE, 1)  # newest frame, not a queue of old ones
+            if self._cfg.pixel_format == "mjpeg":
+                # The driver then hands over the camera's JPEG as it came (one row of bytes):
+                # we decode it to grey ourselves and the recorder stores the bytes.
+                cap.set(cv2.CAP_PROP_FOURCC, cv2.VideoWriter.fourcc(*"MJPG"))
+                cap.set(cv2.CAP_PROP_CONVERT_RGB, 0)
             if self._exposure is not None:
                 cap.set(cv2.CAP_PROP_AUTO_EXPOSURE, 1)
                 cap.set(cv2.CAP_PROP_EXPOSURE, self._exposure)
         self._cap = cap
 
     def read(self) -> Frame | None:
-        if self._cap is None:
-            return None
-        if self._is_file:
-            now = self._clock.now_s()
-            if self._next_due_s is None:
-                self._next_due_s = now
-            if self._next_due_s > now:
-                time.sleep(self._next_due_s - now)
-            self._next_due_s += self.frame_period_s
-        ok, image = self._cap.read()
-        if not ok or image is None:
-            return None
-        received = self._clock.now_s()
-        grey = np.asarray(cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) if image.ndim == 3 else image, np.uint8)
+        while self._cap is not None:
+            if self._is_file:
+                now = self._clock.now_s()
+                if self._next_due_s is None:
+                    self._next_due_s = now
+                if self._next_due_s > now:
+                    time.sleep(self._next_due_s - now)
+                self._next_due_s += self.frame_period_s
+            ok, image = self._cap.read()
+            if not ok or image is None:
+                return None
+            received = self._clock.now_s()
+            frame = self._frame(np.asarray(image, np.uint8), received)
+            if frame is not None:
+                return frame
+            self.corrupt_frames += 1  # a damaged JPEG (a USB hiccup): skip it, as the camera did
+        return None
+
+    def _frame(self, image: np.ndarray[Any, np.dtype[np.uint8]], received_s: float) -> Frame | None:
+        jpeg = None
+        if image.ndim == 2 and 1 in image.shape:  # still encoded: the camera's MJPEG as it came
+            jpeg = image.tobytes()
+            decoded = decode_jpeg_grey(jpeg)
+            if decoded is None:
+                return None
+            grey = decoded
+        else:
+            grey = np.asarray(cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) if image.ndim == 3 else image, np.uint8)
         self._sequence += 1
         # The driver gives no exposure time we can trust across backends: receipt is the stamp.
-        return Frame(grey, received, received, self._sequence)
+        return Frame(grey, received_s, received_s, self._sequence, jpeg)
 
     def close(self) -> None:
         if self._cap is not None:

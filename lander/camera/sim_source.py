@@ -2,7 +2,8 @@
 
 Each frame is exposed at ``t`` (its capture stamp) and delivered ``sim.camera.latency_s`` later, as
 a USB camera's pipeline would; frame drops and freezes come from ``sim.faults``.  A freeze repeats
-the last image bit for bit, as a stuck driver buffer does.
+the last image bit for bit, as a stuck driver buffer does.  With ``camera.pixel_format: mjpeg`` it
+is a camera that sends MJPEG: each frame comes with the JPEG it was decoded from.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from numpy.typing import NDArray
 from lander.camera.base import Frame
 from lander.clock import Clock
 from lander.config import MissionConfig
-from lander.sim.camera import CameraView, PadRenderer
+from lander.sim.camera import CameraView, PadRenderer, mjpeg_camera
 from lander.sim.lockstep import render_view
 
 
@@ -42,8 +43,10 @@ class SimCameraSource:
         self._next_s: float | None = None
         self._sequence = 0
         self._last_image: NDArray[np.uint8] | None = None
+        self._last_jpeg: bytes | None = None
+        self._mjpeg = mission.camera.pixel_format == "mjpeg"
         self._freeze_until_s: float | None = None
-        self._pending: deque[tuple[float, float, NDArray[np.uint8]]] = deque()
+        self._pending: deque[tuple[float, float, NDArray[np.uint8], bytes | None]] = deque()
 
     def open(self) -> None:
         self._next_s = self._clock.now_s()
@@ -69,20 +72,23 @@ class SimCameraSource:
             assert self._next_s is not None
             now = self._clock.now_s()
             if self._pending and self._pending[0][0] <= now:
-                _, capture_s, image = self._pending.popleft()
+                _, capture_s, image, jpeg = self._pending.popleft()
                 self._sequence += 1
-                return Frame(image, capture_s, self._clock.now_s(), self._sequence)
+                return Frame(image, capture_s, self._clock.now_s(), self._sequence, jpeg)
             if now >= self._next_s:
                 # Exposures keep their rhythm while earlier frames are still in the pipe.
                 self._next_s = max(self._next_s + self.frame_period_s, now - self.frame_period_s)
                 if self._rng.random() < faults.frame_drop_prob:
                     continue
                 if self._frozen() and self._last_image is not None:
-                    image = self._last_image
+                    image, jpeg = self._last_image, self._last_jpeg
                 else:
                     image = render_view(self._renderer, self._sim, self._view(), self._rng)
-                    self._last_image = image
-                self._pending.append((now + latency_s, now, image))
+                    jpeg = None
+                    if self._mjpeg:
+                        image, jpeg = mjpeg_camera(image, self._sim.camera.mjpeg_quality)
+                    self._last_image, self._last_jpeg = image, jpeg
+                self._pending.append((now + latency_s, now, image, jpeg))
                 continue
             wake = self._next_s if not self._pending else min(self._next_s, self._pending[0][0])
             time.sleep(max(wake - now, 0.0))

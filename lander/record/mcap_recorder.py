@@ -1,11 +1,13 @@
-"""The MCAP flight recorder: every tick, frame and transition, from a writer thread behind queues.
+"""The MCAP flight recorder: every tick, frame and transition, written by a thread behind queues.
 
-The flight only ever appends to two deques (never waits on disk, never wakes a thread: the writer
-drains them on its own timer, which costs far less CPU than a notified queue's wake-up per
+Live, the flight only ever appends to two deques (never waits on disk, never wakes a thread: the
+writer drains them on its own timer, which costs far less CPU than a notified queue's wake-up per
 record).  Ticks and small records are unbounded, frames bounded: if the disk cannot keep up,
-frames are dropped (counted, logged), never ticks.  Chunks are closed at least once a second, so
-a SIGKILL loses at most the last second; ``close()`` finishes the file with its summary.  A
-failing disk stops the recording, not the flight.
+frames are dropped (counted, logged), never ticks.  In the lockstep simulator there is no real
+time to keep, so the caller writes each record itself, in line (``drop_frames=False``): nothing is
+dropped, and no second thread competes with the simulation for the cores.  Chunks are closed at
+least once a second, so a SIGKILL loses at most the last second; ``close()`` finishes the file
+with its summary.  A failing disk stops the recording, not the flight.
 """
 
 from __future__ import annotations
@@ -111,9 +113,11 @@ class McapRecorder:
         self.messages = 0
         self.ticks_written = 0
         self.frames_written = 0
-        self.writer_cpu_s = 0.0  # the writer thread's own CPU time, once it has finished
+        self.writer_cpu_s = 0.0  # the writer's own CPU time (its thread's, or the in-line writes')
+        self._inline = not drop_frames
+        self._last_flush_s = time.monotonic()
         self._frame_every_n = mission.recording.frame_every_n
-        self._lossless = mission.recording.lossless_frames
+        self._raw_frames = _raw_frames(mission)
         self._jpeg_params = [int(cv2.IMWRITE_JPEG_QUALITY), mission.recording.jpeg_quality]
         self._frame_count = 0
         self._tick_seq = 0
@@ -127,7 +131,7 @@ class McapRecorder:
         drop_frames: bool = True,
     ) -> McapRecorder:
         """A recorder on a new file.  ``drop_frames=False`` (lockstep: no real time to keep) makes
-        the caller wait for the disk instead of dropping frames."""
+        the caller write every record itself instead of queueing it for the writer thread."""
         p = Path(path)
         try:
             p.parent.mkdir(parents=True, exist_ok=True)
@@ -149,14 +153,15 @@ class McapRecorder:
         p = path
         # LZ4: a tenth of zstd's CPU; most bytes are JPEG, which neither compresses.  Raw frames
         # go uncompressed: sensor noise leaves LZ4 nothing to gain, at a third of the frame's cost.
-        compression = CompressionType.NONE if mission.recording.lossless_frames else CompressionType.LZ4
+        raw_frames = _raw_frames(mission)
+        compression = CompressionType.NONE if raw_frames else CompressionType.LZ4
         writer = Writer(stream, compression=compression, chunk_size=1024 * 1024)
         writer.start(profile="", library=f"lander {__version__}")
         rec = cls(p, writer, stream, mission, drop_frames)
         for topic, schema in TOPICS.items():
             schema_id = writer.register_schema(schema, "jsonschema", schema_bytes(schema))
             rec._channels[topic] = writer.register_channel(topic, "json", schema_id)
-        image = image_schema(mission.recording.lossless_frames)
+        image = image_schema(raw_frames)
         schema_id = writer.register_schema(image, "protobuf", protobuf.schema_data(image))
         rec._channels[IMAGE_TOPIC] = writer.register_channel(IMAGE_TOPIC, "protobuf", schema_id)
         intr = mission.camera.intrinsics
@@ -190,8 +195,9 @@ class McapRecorder:
 
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> None:
-        self._thread = threading.Thread(target=self._run, name="mcap-recorder", daemon=True)
-        self._thread.start()
+        if not self._inline:
+            self._thread = threading.Thread(target=self._run, name="mcap-recorder", daemon=True)
+            self._thread.start()
 
     def close_sync(self) -> None:
         if self._closed:
@@ -235,11 +241,11 @@ class McapRecorder:
 
     # ------------------------------------------------------------------ the Recorder port
     def run_started(self, start_time_s: float, kind: str, seed: int | None = None) -> None:
-        self._records.append(("run", start_time_s, kind, seed))
+        self._put(("run", start_time_s, kind, seed))
 
     def telemetry(self, telemetry: Telemetry) -> None:
         if not self._failed:
-            self._records.append(("telemetry", telemetry))
+            self._put(("telemetry", telemetry))
 
     def frame(self, frame: Frame, result: FrameResult, attitude: Attitude | None = None) -> None:
         if self._failed:
@@ -247,20 +253,17 @@ class McapRecorder:
         self._frame_count += 1
         with_image = (self._frame_count - 1) % self._frame_every_n == 0
         # the frame's bookkeeping is replay-critical: it goes with the records, never dropped
-        self._records.append(
-            ("frame", frame.sequence, frame.capture_time_s, frame.received_s, attitude, result)
-        )
-        if with_image:
-            if len(self._frames) >= _FRAME_QUEUE and not self._drop_frames:
-                # lockstep: no real time to keep, so wait for the disk rather than lose a frame
-                while len(self._frames) >= _FRAME_QUEUE and self._thread_alive() and not self._failed:
-                    time.sleep(0.001)
-            if len(self._frames) >= _FRAME_QUEUE:
-                self.frames_dropped += 1
-                if self.frames_dropped in (1, 10, 100) or self.frames_dropped % 1000 == 0:
-                    log.warning("recorder behind: frames dropped", dropped=self.frames_dropped)
-            else:
-                self._frames.append(("image", frame, result))
+        self._put(("frame", frame.sequence, frame.capture_time_s, frame.received_s, attitude, result))
+        if not with_image:
+            return
+        if self._inline:
+            self._put(("image", frame, result))
+        elif len(self._frames) >= _FRAME_QUEUE:
+            self.frames_dropped += 1
+            if self.frames_dropped in (1, 10, 100) or self.frames_dropped % 1000 == 0:
+                log.warning("recorder behind: frames dropped", dropped=self.frames_dropped)
+        else:
+            self._frames.append(("image", frame, result))
 
     def tick(
         self,
@@ -271,20 +274,29 @@ class McapRecorder:
         frame_sequence: int | None = None,
     ) -> None:
         if not self._failed:
-            self._records.append(("tick", inputs, output, sent, timings, frame_sequence))
+            self._put(("tick", inputs, output, sent, timings, frame_sequence))
 
     def truth(self, time_s: float, view: CameraView) -> None:
         if not self._failed:
-            self._records.append(("truth", time_s, view))
+            self._put(("truth", time_s, view))
 
     def note(self, time_s: float, level: str, text: str) -> None:
         if not self._failed:
-            self._records.append(("note", time_s, level, text))
+            self._put(("note", time_s, level, text))
+
+    def _put(self, item: tuple[Any, ...]) -> None:
+        if not self._inline:
+            self._records.append(item)
+            return
+        cpu_s = time.thread_time()
+        self._write_safely(item)
+        now = time.monotonic()
+        if now - self._last_flush_s >= _FLUSH_EVERY_S:
+            self._flush()
+            self._last_flush_s = now
+        self.writer_cpu_s += time.thread_time() - cpu_s
 
     # ------------------------------------------------------------------ the writer thread
-    def _thread_alive(self) -> bool:
-        return self._thread is not None and self._thread.is_alive()
-
     def _run(self) -> None:
         last_flush = time.monotonic()
         done = False
@@ -296,13 +308,19 @@ class McapRecorder:
             # frames after the records they belong with: those queued now, not any arriving meanwhile
             for _ in range(len(frames)):
                 self._write_safely(frames.popleft())
-            if time.monotonic() - last_flush >= _FLUSH_EVERY_S and self._failed is None:
-                try:
-                    self._writer.flush()  # type: ignore[no-untyped-call]
-                except OSError as exc:
-                    self._fail(f"disk write failed: {exc.strerror or exc}")
+            if time.monotonic() - last_flush >= _FLUSH_EVERY_S:
+                self._flush()
                 last_flush = time.monotonic()
         self.writer_cpu_s = time.thread_time()  # this thread's CPU since it started
+
+    def _flush(self) -> None:
+        """Close the open chunk and hand it to the OS: what a SIGKILL cannot take back."""
+        if self._failed is not None:
+            return
+        try:
+            self._writer.flush()  # type: ignore[no-untyped-call]
+        except OSError as exc:
+            self._fail(f"disk write failed: {exc.strerror or exc}")
 
     def _write_safely(self, item: tuple[Any, ...]) -> None:
         if self._failed is not None:
@@ -376,7 +394,10 @@ class McapRecorder:
     def _write_image(self, frame: Frame, result: FrameResult) -> None:
         stamp_ns = _ns(frame.capture_time_s)
         image = np.ascontiguousarray(frame.image)
-        if self._lossless:
+        if frame.jpeg is not None:
+            # the camera's own JPEG, which perception's image was decoded from: stored as it came
+            data = protobuf.compressed_image(stamp_ns, "camera", frame.jpeg, "jpeg")
+        elif self._raw_frames:
             height, width = image.shape[:2]
             encoding = "mono8" if image.ndim == 2 else "bgr8"
             data = protobuf.raw_image(
@@ -582,6 +603,12 @@ class McapRecorder:
                 "pose": {"position": _vec(view.pad_ned_m), "orientation": _quat(view.pad_heading_rad)},
             },
         )
+
+
+def _raw_frames(mission: MissionConfig) -> bool:
+    """Raw pixels on the image channel: lossless asked for, and the camera sends no JPEG of its own
+    (an MJPEG camera's bytes are already exactly what perception saw)."""
+    return mission.recording.lossless_frames and mission.camera.pixel_format != "mjpeg"
 
 
 def _as_list(v: Any) -> list[float]:

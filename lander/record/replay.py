@@ -3,7 +3,8 @@
 From detections (default): the recorded perception results, telemetry and tick times go through
 the estimator, controller and state machine again.  From frames: the recorded images go through
 perception too, in their recorded order with the attitude perception was given then.  With the
-code and config that made the log, both give zero divergence (frames: on a lossless log).
+code and config that made the log, both give zero divergence (frames: on a lossless log, or on
+one whose JPEGs are an MJPEG camera's own, which perception's images were decoded from).
 """
 
 from __future__ import annotations
@@ -13,9 +14,9 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-import cv2
 import numpy as np
 
+from lander.camera.base import decode_jpeg_grey
 from lander.config import MissionConfig
 from lander.frames import Attitude
 from lander.perception.frame import FrameResult, Perception, TrackingPerception
@@ -61,8 +62,7 @@ def _decode(image: DecodedImage) -> np.ndarray[Any, np.dtype[np.uint8]] | None:
             return None  # perception reads grey frames; a colour log would be a different camera
         pixels = np.frombuffer(image.data, np.uint8).reshape(image.height, image.step)
         return np.ascontiguousarray(pixels[:, : image.width])
-    img = cv2.imdecode(np.frombuffer(image.data, np.uint8), cv2.IMREAD_GRAYSCALE)
-    return None if img is None else np.asarray(img, np.uint8)
+    return decode_jpeg_grey(image.data)  # as the camera source decoded an MJPEG camera's frames
 
 
 def _reperceive(log: FlightLog, mission: MissionConfig) -> tuple[dict[int, FrameResult], int, int]:

@@ -16,6 +16,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from lander.camera.base import decode_jpeg_grey
 from lander.config import IntrinsicsConfig, MissionConfig, PadConfig
 from lander.frames import CameraMount
 from lander.perception.layout import PadImage, PadLayout, render_pad
@@ -256,3 +257,14 @@ class PadRenderer:
             k = int(min(round(max(bx, by)), 25)) | 1
             ksize = (k, 1) if bx >= by else (1, k)
             roi[:] = cv2.blur(roi, ksize)
+
+
+def mjpeg_camera(image: NDArray[np.uint8], quality: int) -> tuple[NDArray[np.uint8], bytes]:
+    """What a camera that sends MJPEG delivers of ``image``: its JPEG (the camera's own work, done
+    in its hardware) and the grey image lander decodes from it (lander's work)."""
+    ok, buf = cv2.imencode(".jpg", image, [int(cv2.IMWRITE_JPEG_QUALITY), quality])
+    data = buf.tobytes()
+    decoded = decode_jpeg_grey(data) if ok else None
+    if decoded is None:  # cannot happen for a grey uint8 image; never hand perception nothing
+        return image, b""
+    return decoded, data
