@@ -98,7 +98,6 @@ class McapRecorder:
         self, path: Path, writer: Writer, stream: Any, mission: MissionConfig, drop_frames: bool = True
     ) -> None:
         self.path = path
-        self._drop_frames = drop_frames
         self._writer = writer
         self._stream = stream
         self._mission = mission
