@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import gc
 import math
 import signal
 import socket
@@ -211,6 +212,7 @@ class Flight:
         try:
             return await self._run()
         finally:
+            gc.unfreeze()
             for sig in (signal.SIGINT, signal.SIGTERM):
                 with contextlib.suppress(NotImplementedError, RuntimeError, ValueError):
                     loop.remove_signal_handler(sig)
@@ -234,6 +236,12 @@ class Flight:
         took_s = time.perf_counter() - started_s
         if took_s > 1.0:
             log.info("perception ready: its kernels were compiled for this machine", took_s=round(took_s, 1))
+        # A full collection over everything loaded so far (numba, OpenCV, MAVSDK, pydantic) holds
+        # the GIL for 35-50 ms here: do it now, on the ground, then freeze those objects out of the
+        # collector, so that a full collection in the air (a long flight's allocations would
+        # trigger one) scans only what the flight itself made.
+        gc.collect()
+        gc.freeze()
         if self.stop_requested.is_set():
             return self._summary(
                 "interrupted", int(ExitCode.INTERRUPTED), "stopped by a signal before take-off"

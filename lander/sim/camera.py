@@ -259,12 +259,12 @@ class PadRenderer:
             roi[:] = cv2.blur(roi, ksize)
 
 
-def mjpeg_camera(image: NDArray[np.uint8], quality: int) -> tuple[NDArray[np.uint8], bytes]:
+def mjpeg_camera(image: NDArray[np.uint8], quality: int) -> tuple[NDArray[np.uint8], bytes | None]:
     """What a camera that sends MJPEG delivers of ``image``: its JPEG (the camera's own work, done
     in its hardware) and the grey image lander decodes from it (lander's work)."""
     ok, buf = cv2.imencode(".jpg", image, [int(cv2.IMWRITE_JPEG_QUALITY), quality])
     data = buf.tobytes()
     decoded = decode_jpeg_grey(data) if ok else None
-    if decoded is None:  # cannot happen for a grey uint8 image; never hand perception nothing
-        return image, b""
+    if decoded is None:  # cannot happen for a grey uint8 image: then the frame as rendered, no JPEG
+        return image, None
     return decoded, data
