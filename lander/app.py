@@ -233,6 +233,12 @@ class Flight:
         # (~12 s, holding the GIL much of the time), which must never happen in the air.
         started_s = time.perf_counter()
         self._perception = await asyncio.to_thread(Perception, m)
+        if m.sim is not None and m.camera.source == "sim":
+            # The simulated camera's scenery (ground texture, noise bank, roof pyramid) takes ~0.2 s
+            # to build, once per process: build it now, not when the camera starts in the air.
+            from lander.sim.camera import PadRenderer
+
+            await asyncio.to_thread(PadRenderer.for_mission, m, m.sim.seed)
         took_s = time.perf_counter() - started_s
         if took_s > 1.0:
             log.info("perception ready: its kernels were compiled for this machine", took_s=round(took_s, 1))
