@@ -233,15 +233,16 @@ class Flight:
         # (~12 s, holding the GIL much of the time), which must never happen in the air.
         started_s = time.perf_counter()
         self._perception = await asyncio.to_thread(Perception, m)
-        if m.sim is not None and m.camera.source == "sim":
-            # The simulated camera's scenery (ground texture, noise bank, roof pyramid) takes ~0.2 s
-            # to build, once per process: build it now, not when the camera starts in the air.
-            from lander.sim.camera import PadRenderer
-
-            await asyncio.to_thread(PadRenderer.for_mission, m, m.sim.seed)
         took_s = time.perf_counter() - started_s
         if took_s > 1.0:
             log.info("perception ready: its kernels were compiled for this machine", took_s=round(took_s, 1))
+        if m.sim is not None and m.camera.source == "sim":
+            # The simulated camera's scenery (ground texture, noise bank, roof pyramid) takes ~0.2 s
+            # to build, once per process, mostly in numpy's random generator, which holds the GIL:
+            # even from a thread it stalled the event loop by 35-110 ms. Build it on the ground.
+            from lander.sim.camera import PadRenderer
+
+            await asyncio.to_thread(PadRenderer.for_mission, m, m.sim.seed)
         # A full collection over everything loaded so far (numba, OpenCV, MAVSDK, pydantic) holds
         # the GIL for 35-50 ms here: do it now, on the ground, then freeze those objects out of the
         # collector, so that a full collection in the air (a long flight's allocations would
@@ -316,7 +317,7 @@ class Flight:
         if ready not in done:
             return "interrupted", ExitCode.INTERRUPTED, "stopped by a signal before take-off"
         ready.result()  # raises the vehicle's not-ready error
-        source = await asyncio.to_thread(self._camera_source)  # renderer set-up takes ~0.2 s
+        source = await asyncio.to_thread(self._camera_source)  # off the loop: building one is not free
         self.capture = CameraCapture(
             source,
             (m.camera.intrinsics.height_px, m.camera.intrinsics.width_px),
