@@ -86,7 +86,8 @@ class OpenCvSource:
 
     def _frame(self, image: np.ndarray[Any, np.dtype[np.uint8]], received_s: float) -> Frame | None:
         jpeg = None
-        if image.ndim == 2 and 1 in image.shape:  # still encoded: the camera's MJPEG as it came
+        if self._cfg.pixel_format == "mjpeg" and image.ndim == 2 and 1 in image.shape:
+            # still encoded: the camera's MJPEG as it came
             jpeg = image.tobytes()
             decoded = decode_jpeg_grey(jpeg)
             if decoded is None:

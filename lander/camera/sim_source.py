@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from lander.camera.base import Frame
 from lander.clock import Clock
 from lander.config import MissionConfig
-from lander.sim.camera import CameraView, PadRenderer, mjpeg_camera
+from lander.sim.camera import CameraView, PadRenderer, as_delivered
 from lander.sim.lockstep import render_view
 
 
@@ -44,7 +44,6 @@ class SimCameraSource:
         self._sequence = 0
         self._last_image: NDArray[np.uint8] | None = None
         self._last_jpeg: bytes | None = None
-        self._mjpeg = mission.camera.pixel_format == "mjpeg"
         self._freeze_until_s: float | None = None
         self._pending: deque[tuple[float, float, NDArray[np.uint8], bytes | None]] = deque()
 
@@ -83,10 +82,8 @@ class SimCameraSource:
                 if self._frozen() and self._last_image is not None:
                     image, jpeg = self._last_image, self._last_jpeg
                 else:
-                    image = render_view(self._renderer, self._sim, self._view(), self._rng)
-                    jpeg = None
-                    if self._mjpeg:
-                        image, jpeg = mjpeg_camera(image, self._sim.camera.mjpeg_quality)
+                    rendered = render_view(self._renderer, self._sim, self._view(), self._rng)
+                    image, jpeg = as_delivered(rendered, self._mission)
                     self._last_image, self._last_jpeg = image, jpeg
                 self._pending.append((now + latency_s, now, image, jpeg))
                 continue

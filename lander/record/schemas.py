@@ -18,9 +18,9 @@ FORMAT_VERSION = "3"  # bump when a replay-critical record changes shape
 IMAGE_TOPIC = "/camera/image"
 
 
-def image_schema(lossless: bool) -> str:
+def image_schema(raw_frames: bool) -> str:
     """A JPEG ``foxglove.CompressedImage``, or the camera's own pixels as ``foxglove.RawImage``."""
-    return RAW_IMAGE if lossless else COMPRESSED_IMAGE
+    return RAW_IMAGE if raw_frames else COMPRESSED_IMAGE
 
 
 _TIME: dict[str, Any] = {

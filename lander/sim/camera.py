@@ -259,9 +259,13 @@ class PadRenderer:
             roi[:] = cv2.blur(roi, ksize)
 
 
-def mjpeg_camera(image: NDArray[np.uint8], quality: int) -> tuple[NDArray[np.uint8], bytes | None]:
-    """What a camera that sends MJPEG delivers of ``image``: its JPEG (the camera's own work, done
-    in its hardware) and the grey image lander decodes from it (lander's work)."""
+def as_delivered(image: NDArray[np.uint8], mission: MissionConfig) -> tuple[NDArray[np.uint8], bytes | None]:
+    """A rendered frame as the mission's camera hands it over: as it is, or, for a camera that
+    sends MJPEG (``camera.pixel_format``), its JPEG (the camera's own work, done in its hardware)
+    and the grey image lander decodes from it (lander's work)."""
+    if mission.camera.pixel_format != "mjpeg" or mission.sim is None:
+        return image, None
+    quality = mission.sim.camera.mjpeg_quality
     ok, buf = cv2.imencode(".jpg", image, [int(cv2.IMWRITE_JPEG_QUALITY), quality])
     data = buf.tobytes()
     decoded = decode_jpeg_grey(data) if ok else None

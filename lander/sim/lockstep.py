@@ -22,7 +22,7 @@ from lander.fsm import TERMINAL, Phase, Transition
 from lander.perception.frame import FrameResult, Perception, TrackingPerception
 from lander.pipeline import LandingPipeline, TickInputs, TickOutput
 from lander.record.base import Recorder, TickTimings
-from lander.sim.camera import ROOF_SIZE_M, CameraView, PadRenderer, mjpeg_camera
+from lander.sim.camera import ROOF_SIZE_M, CameraView, PadRenderer, as_delivered
 from lander.sim.quadrotor import Quadrotor, QuadState
 from lander.sim.robot import GroundRobot
 from lander.telemetry import Command, FlightMode, LandedState, Telemetry
@@ -240,7 +240,6 @@ def run_landing(
     telemetry_period = 1.0 / sim.telemetry.rate_hz
     latency = sim.camera.latency_s + sim.faults.extra_latency_s
     faults = sim.faults
-    mjpeg = mission.camera.pixel_format == "mjpeg"
     pending: deque[tuple[float, FrameResult, int]] = deque()
     next_frame_s = 0.0
     next_telemetry_s = 0.0
@@ -271,10 +270,7 @@ def run_landing(
                 faults.camera_freeze_at_s <= t < faults.camera_freeze_at_s + faults.camera_freeze_for_s
             )
             if not frozen and world.rng.random() >= faults.frame_drop_prob:
-                image = world.render()
-                jpeg = None
-                if mjpeg:
-                    image, jpeg = mjpeg_camera(image, sim.camera.mjpeg_quality)
+                image, jpeg = as_delivered(world.render(), mission)
                 result = tracker.process(image, t, telemetry.attitude)
                 frames += 1
                 detections += result.fix is not None
