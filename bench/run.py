@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import statistics
 import sys
 import time
 from pathlib import Path
@@ -14,6 +15,8 @@ from lander.config import IntrinsicsConfig, MissionConfig, load_mission
 from lander.perception.frame import Perception
 from lander.sim.lockstep import run_landing
 from tests.perception_scenes import make_scenes
+
+LIVE_PAIRS = 3  # interleaved plain/recorded flights per camera kind (~20 s each)
 
 
 def _best_of(fn, repeats: int = 5) -> float:  # type: ignore[no-untyped-def]
@@ -91,12 +94,14 @@ def _jpeg_encode_s(mission: MissionConfig) -> float:
 def _report(
     name: str, plain: list[float], recorded: list[float], writer: list[float], camera_s: float
 ) -> str:
-    """Best CPU per tick recorded ÷ best plain (interleaved runs: noise hits both alike), the writer's
-    own CPU as a share of a plain tick, and — for an MJPEG camera, whose plain tick here includes the
-    simulated camera's own JPEG encoding (``camera_s`` per tick, hardware in a real camera) — the
-    ratio with that taken out of the plain tick."""
+    """Best CPU per tick recorded ÷ best plain, and median ÷ median (interleaved runs: noise hits
+    both alike), the writer's own CPU as a share of a plain tick, and — for an MJPEG camera, whose
+    plain tick here includes the simulated camera's own JPEG encoding (``camera_s`` per tick,
+    hardware in a real camera) — the ratio with that taken out of the plain tick."""
     p, r, w = min(plain), min(recorded), min(writer)
-    out = f"{name} {r / p:.3f}x (writer alone {w / p:.2f} of a {1e3 * p:.2f} ms plain tick"
+    median = statistics.median(recorded) / statistics.median(plain)
+    out = f"{name} {r / p:.3f}x, medians {median:.3f}x "
+    out += f"(writer alone {w / p:.2f} of a {1e3 * p:.2f} ms plain tick"
     if camera_s > 0.0:
         out += f"; {1 + (r - p) / (p - camera_s):.3f}x without the simulated camera's own encoding"
     return out + ")"
@@ -171,15 +176,16 @@ def bench_live_recording() -> None:
         if record is not None:
             recorder = McapRecorder.open(record, mission)
             recorder.start()
-        t0 = time.process_time()
         summary = await Flight(mission, recorder=recorder).run()
-        cpu = time.process_time() - t0
         writer = 0.0
         if recorder is not None:
             await recorder.close()
             writer = recorder.writer_cpu_s
         ticks = max(summary.ticks, 1)
-        return cpu / ticks, writer / ticks, summary.frames / ticks, summary.outcome
+        # the flight's own CPU from its first tick to its last: set-up (loading, connecting, ~1 s
+        # of CPU) would otherwise dilute both sides of the ratio
+        assert summary.cpu_per_tick_s is not None, summary.outcome
+        return summary.cpu_per_tick_s, writer / ticks, summary.frames / ticks, summary.outcome
 
     def fly(mission: MissionConfig, record: Path | None) -> tuple[float, float, float, str]:
         vehicle = subprocess.Popen(
@@ -198,7 +204,7 @@ def bench_live_recording() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for name, m in (("JPEG", _with(base)), ("MJPEG camera", _with(base, mjpeg=True))):
             plain, recorded, writer, frames_per_tick = [], [], [], []
-            for _ in range(3):
+            for _ in range(LIVE_PAIRS):
                 p, _, fp, out_p = fly(m, None)
                 r, w, _frames, out_r = fly(m, Path(tmp) / "live.mcap")
                 plain.append(p)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -120,6 +121,10 @@ def test_lands_on_a_pad_moving_at_one_metre_per_second(monkeypatch: pytest.Monke
     assert summary.exit_code == 0
     assert "commit" in _phases(summary)
     assert summary.touchdown_error_m is not None and summary.touchdown_error_m <= 0.20
+    # the flight's own CPU, first tick to last, is measured and reported (it sizes a companion computer)
+    assert summary.cpu_per_tick_s is not None and math.isfinite(summary.cpu_per_tick_s)
+    assert summary.cpu_per_tick_s > 0.0
+    assert any("process CPU" in line and "per tick" in line for line in summary.lines())
 
 
 def test_pilot_takeover_mid_descent_stops_commanding_for_good() -> None:
