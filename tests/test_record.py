@@ -10,12 +10,14 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any
 
 import pytest
 from mcap.reader import make_reader
+from structlog.testing import capture_logs
 
 from lander.config import MissionConfig, load_mission
 from lander.record.mcap_recorder import McapRecorder
@@ -241,6 +243,54 @@ def test_a_full_disk_stops_the_recording_not_the_flight(tmp_path: Path) -> None:
     assert result.outcome == "landed"
     assert rec.failed is not None and "No space left" in rec.failed
     assert any("recording stopped early" in line for line in rec.report_lines())
+
+
+class _StalledDisk(io.RawIOBase):
+    """A file whose writes block while ``stalled`` is clear (an SD card or network disk that hangs),
+    then go through."""
+
+    def __init__(self, path: Path) -> None:
+        self.file = path.open("wb")
+        self.flowing = threading.Event()
+        self.flowing.set()
+
+    def writable(self) -> bool:
+        return True
+
+    def write(self, b: bytes) -> int:  # type: ignore[override]
+        self.flowing.wait()
+        return self.file.write(b)
+
+    def tell(self) -> int:
+        return self.file.tell()
+
+    def close(self) -> None:
+        self.file.close()
+        super().close()
+
+
+def test_a_disk_that_cannot_keep_up_costs_frames_never_ticks(tmp_path: Path) -> None:
+    path = tmp_path / "stalled.mcap"
+    disk = _StalledDisk(path)
+    mission = _mission(lossless=True)  # raw frames: the writer reaches the disk after a few of them
+    rec = McapRecorder.open_stream(disk, path, mission)  # the live recorder: a thread behind queues
+    rec.start()
+    disk.flowing.clear()
+    with capture_logs() as logs:
+        result = run_landing(mission, 0, recorder=rec)
+        disk.flowing.set()  # the disk comes back; the backlog is written
+        rec.close_sync()
+    assert result.outcome == "landed"
+    assert rec.failed is None
+    assert rec.ticks_written == result.ticks  # every tick, however far behind the disk was
+    assert rec.frames_dropped > 0 and rec.frames_written + rec.frames_dropped == result.frames
+    assert any(e["event"] == "recorder behind: frames dropped" for e in logs)
+    assert f"({rec.frames_dropped} frames dropped)" in rec.report_lines()[0]
+    log = read_log(path)
+    assert log.truncated is None
+    # a frame's detection goes with the ticks, never dropped: the flight still replays exactly
+    report = replay(log)
+    assert report.ticks == result.ticks and report.diverged_ticks == 0
 
 
 def test_plots_are_written(lossless_log: tuple[Path, RunResult], tmp_path: Path) -> None:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import collections
 import contextlib
+import io
 import json
 import math
 import subprocess
@@ -50,7 +51,9 @@ log = structlog.get_logger("lander.record")
 
 _FLUSH_EVERY_S = 0.5  # a SIGKILL loses at most this much (plus one write)
 _FRAME_QUEUE = 64
-_DRAIN_EVERY_S = 0.02  # the writer's own timer: records wait at most this long in memory
+# The writer's own timer: records wait at most this long in memory.  Each wake-up has a fixed cost
+# (caches gone cold, the GIL handed over): live, at 20 ms they were a third of the writer's CPU.
+_DRAIN_EVERY_S = 0.25
 _LOG_LEVELS = {"debug": 1, "info": 2, "warning": 3, "error": 4}
 
 
@@ -150,6 +153,10 @@ class McapRecorder:
     ) -> McapRecorder:
         """A recorder on an open binary stream (``path`` names it in messages)."""
         p = path
+        if isinstance(stream, io.RawIOBase):
+            # buffered here, not inside `mcap` (which would wrap it out of our reach): closing the
+            # stream must flush what finish() wrote
+            stream = io.BufferedWriter(stream)
         # LZ4: a tenth of zstd's CPU; most bytes are JPEG, which neither compresses.  Raw frames
         # go uncompressed: sensor noise leaves LZ4 nothing to gain, at a third of the frame's cost.
         raw_frames = _raw_frames(mission)
