@@ -177,15 +177,14 @@ def bench_live_recording() -> None:
             recorder = McapRecorder.open(record, mission)
             recorder.start()
         summary = await Flight(mission, recorder=recorder).run()
-        writer = 0.0
         if recorder is not None:
             await recorder.close()
-            writer = recorder.writer_cpu_s
-        ticks = max(summary.ticks, 1)
-        # the flight's own CPU from its first tick to its last: set-up (loading, connecting, ~1 s
-        # of CPU) would otherwise dilute both sides of the ratio
+        # CPU from the flight's first tick to its last (set-up — loading, connecting, ~1 s of CPU —
+        # would dilute both sides), and the recorder's own part of it over the same ticks
         assert summary.cpu_per_tick_s is not None, summary.outcome
-        return summary.cpu_per_tick_s, writer / ticks, summary.frames / ticks, summary.outcome
+        frames_per_tick = summary.frames / max(summary.ticks, 1)
+        recorder_s = summary.recorder_cpu_per_tick_s or 0.0
+        return summary.cpu_per_tick_s, recorder_s, frames_per_tick, summary.outcome
 
     def fly(mission: MissionConfig, record: Path | None) -> tuple[float, float, float, str]:
         vehicle = subprocess.Popen(
@@ -203,20 +202,30 @@ def bench_live_recording() -> None:
     lines, outcomes = [], set()
     with tempfile.TemporaryDirectory() as tmp:
         for name, m in (("JPEG", _with(base)), ("MJPEG camera", _with(base, mjpeg=True))):
-            plain, recorded, writer, frames_per_tick = [], [], [], []
+            plain, recorded, within, shares = [], [], [], []
+            camera_s = 0.0
             for _ in range(LIVE_PAIRS):
-                p, _, fp, out_p = fly(m, None)
-                r, w, _frames, out_r = fly(m, Path(tmp) / "live.mcap")
+                p, _, _, out_p = fly(m, None)
+                r, rec_s, frames_per_tick, out_r = fly(m, Path(tmp) / "live.mcap")
                 plain.append(p)
                 recorded.append(r)
-                writer.append(w)
-                frames_per_tick.append(fp)
+                if name == "MJPEG camera":  # the simulated camera's own encoding: hardware in a real one
+                    camera_s = t_jpeg * frames_per_tick
+                within.append((r - camera_s) / (r - rec_s - camera_s))
+                shares.append(rec_s / r)
                 outcomes |= {out_p, out_r}
-            camera_s = t_jpeg * min(frames_per_tick) if name == "MJPEG camera" else 0.0
-            lines.append(_report(name, plain, recorded, writer, camera_s))
+            direct = statistics.median(recorded) / statistics.median(plain)
+            lines.append(
+                f"{name}: the recorded flight / itself without the recorder's CPU "
+                f"{min(within):.3f}-{max(within):.3f}x (median {statistics.median(within):.3f}x"
+                + (", the simulated camera's own encoding left out" if camera_s else "")
+                + f"; the recorder {statistics.median(shares):.2f} of a "
+                f"{1e3 * statistics.median(recorded):.2f} ms tick), recorded / plain flights "
+                f"{direct:.3f}x (medians)"
+            )
     print(
-        "live flight against the fake PX4 in its own process, every frame, CPU per tick with / without "
-        f"recording: {'; '.join(lines)}; outcomes {sorted(outcomes)}"
+        f"live flight against the fake PX4 in its own process, every frame, {LIVE_PAIRS} pairs of "
+        f"flights: {'; '.join(lines)}; outcomes {sorted(outcomes)}"
     )
 
 

@@ -96,6 +96,7 @@ class FlightSummary:
     # this process's CPU (every thread: MAVSDK, camera, perception, recorder) from the first tick to
     # the last, per tick: set-up and connecting are left out, so it sizes a companion computer
     cpu_per_tick_s: float | None = None
+    recorder_cpu_per_tick_s: float | None = None  # the recorder's part of it, same ticks
     frame_to_setpoint_p95_s: float | None = None
     processing_p95_s: float | None = None
     latency_ratio_p95: float | None = None
@@ -124,7 +125,10 @@ class FlightSummary:
             f"{self.loop_lag_max_s * 1e3:.1f} ms, p99 {self.loop_lag_p99_s * 1e3:.1f} ms",
         ]
         if self.cpu_per_tick_s is not None:
-            out.append(f"  process CPU {self.cpu_per_tick_s * 1e3:.2f} ms per tick in flight")
+            line = f"  process CPU {self.cpu_per_tick_s * 1e3:.2f} ms per tick in flight"
+            if self.recorder_cpu_per_tick_s:
+                line += f", of which the recorder {self.recorder_cpu_per_tick_s * 1e3:.2f} ms"
+            out.append(line)
         if self.record_path:
             out.append(f"  recorded to {self.record_path}")
         return out
@@ -169,8 +173,9 @@ class Flight:
         self._frames = 0
         self._detections = 0
         self._ticks = 0
-        self._cpu_first_tick_s: float | None = None  # process CPU time at the first and last ticks
-        self._cpu_last_tick_s = 0.0
+        # process CPU time, and the recorder's, at the first and the last tick
+        self._cpu_first_tick_s: tuple[float, float] | None = None
+        self._cpu_last_tick_s = (0.0, 0.0)
         self._disarm_requested_s: float | None = None
         self._in_control = False  # armed by us, or in offboard: a stop must hand over
         self._perception: Perception | None = None
@@ -446,7 +451,7 @@ class Flight:
                 out = pipeline.step(inputs)
                 end = self.clock.now_s()
                 self._ticks += 1
-                self._cpu_last_tick_s = time.process_time()
+                self._cpu_last_tick_s = (time.process_time(), self.recorder.cpu_time_s())
                 if self._cpu_first_tick_s is None:
                     self._cpu_first_tick_s = self._cpu_last_tick_s
                 sent = await self._act(out.command, out.setpoint)
@@ -645,9 +650,11 @@ class Flight:
             rate = (len(self._send_times_s) - 1) / (self._send_times_s[-1] - self._send_times_s[0])
         lat95 = _p(self._latency_s, 95)
         proc95 = _p(self._processing_s, 95)
-        cpu_per_tick = None
+        cpu_per_tick = recorder_per_tick = None
         if self._cpu_first_tick_s is not None and self._ticks > 1:
-            cpu_per_tick = (self._cpu_last_tick_s - self._cpu_first_tick_s) / (self._ticks - 1)
+            (cpu0, rec0), (cpu1, rec1) = self._cpu_first_tick_s, self._cpu_last_tick_s
+            cpu_per_tick = (cpu1 - cpu0) / (self._ticks - 1)
+            recorder_per_tick = (rec1 - rec0) / (self._ticks - 1)
         return FlightSummary(
             mission=self.mission.name,
             outcome=outcome,
@@ -668,6 +675,7 @@ class Flight:
             processing_p95_s=proc95,
             latency_ratio_p95=lat95 / proc95 if lat95 and proc95 else None,
             cpu_per_tick_s=cpu_per_tick,
+            recorder_cpu_per_tick_s=recorder_per_tick,
             record_path=self.record_path,
             transitions=transitions,
         )

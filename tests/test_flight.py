@@ -94,6 +94,9 @@ def test_lands_on_a_stationary_pad_and_records_every_tick(tmp_path: Path) -> Non
         reader = make_reader(f)
         ticks = [m for _, ch, m in reader.iter_messages(topics=["/tick"])]
     assert len(ticks) == summary.ticks == flight._ticks
+    # what recording cost the flight is measured over the same ticks as the flight's own CPU
+    assert summary.cpu_per_tick_s is not None and summary.recorder_cpu_per_tick_s is not None
+    assert 0.0 < summary.recorder_cpu_per_tick_s < summary.cpu_per_tick_s
     # and the live run replays exactly: from its detections, and from its (lossless) frames
     log = read_log(path)
     assert log.truncated is None

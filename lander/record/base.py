@@ -45,6 +45,9 @@ class Recorder(Protocol):
     ) -> None: ...
     def truth(self, time_s: float, view: CameraView) -> None: ...
     def note(self, time_s: float, level: str, text: str) -> None: ...
+    def cpu_time_s(self) -> float:
+        """CPU time the recorder's own work has taken so far (what recording costs the flight)."""
+        ...
 
 
 class NullRecorder:
@@ -74,3 +77,6 @@ class NullRecorder:
 
     def note(self, time_s: float, level: str, text: str) -> None:
         pass
+
+    def cpu_time_s(self) -> float:
+        return 0.0

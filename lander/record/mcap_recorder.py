@@ -236,6 +236,14 @@ class McapRecorder:
             lines.append(f"recording stopped early: {self._failed}")
         return lines
 
+    def cpu_time_s(self) -> float:
+        thread = self._thread
+        clock = getattr(time, "pthread_getcpuclockid", None)  # not on every platform
+        if thread is not None and thread.is_alive() and thread.ident is not None and clock is not None:
+            with contextlib.suppress(OSError):  # the thread just ended: its total is below
+                return time.clock_gettime(clock(thread.ident))
+        return self.writer_cpu_s
+
     @property
     def failed(self) -> str | None:
         return self._failed
