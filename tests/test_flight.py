@@ -240,7 +240,8 @@ def test_a_camera_that_cannot_open_is_a_clear_camera_error() -> None:
     assert not flight.fake.px4.armed  # never armed without a camera
 
 
-def test_sigint_is_a_safe_stop_that_finishes_the_log(tmp_path: Path) -> None:
+@pytest.mark.parametrize("signal_name", ["SIGINT", "SIGTERM"])
+def test_a_signal_is_a_safe_stop_that_finishes_the_log(tmp_path: Path, signal_name: str) -> None:
     import os
     import signal
     import subprocess
@@ -261,7 +262,7 @@ def test_sigint_is_a_safe_stop_that_finishes_the_log(tmp_path: Path) -> None:
                     break
             except Exception:
                 pass
-        os.kill(proc.pid, signal.SIGINT)
+        os.kill(proc.pid, getattr(signal, signal_name))
         out, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
