@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from enum import IntEnum
 from typing import Any
 
+import cv2
 import numpy as np
 import structlog
 
@@ -217,6 +218,8 @@ class Flight:
         # Capture, perception and the recorder are threads: a short GIL switch interval keeps the
         # event loop's wake-ups (setpoints, telemetry) prompt while they hold it.
         sys.setswitchinterval(0.001)
+        opencv_threads = cv2.getNumThreads()  # OpenCV's own pool: perception.opencv_threads says why
+        cv2.setNumThreads(self.mission.perception.opencv_threads)
         for sig in (signal.SIGINT, signal.SIGTERM):
             # not the main thread (tests): no signal handling
             with contextlib.suppress(NotImplementedError, RuntimeError, ValueError):
@@ -225,6 +228,7 @@ class Flight:
             return await self._run()
         finally:
             gc.unfreeze()
+            cv2.setNumThreads(opencv_threads)
             for sig in (signal.SIGINT, signal.SIGTERM):
                 with contextlib.suppress(NotImplementedError, RuntimeError, ValueError):
                     loop.remove_signal_handler(sig)

@@ -222,6 +222,12 @@ class PerceptionConfig(_Model):
     max_flip_error_ratio: Annotated[float, Field(ge=1.0)] = Field(
         3.0, description="a flip candidate is kept while its error is within this ratio of the best"
     )
+    opencv_threads: Annotated[int, Field(ge=1, le=64)] = Field(
+        1,
+        description="OpenCV's worker threads in `lander fly`; a frame's detection (~0.5 ms at 848x480) is "
+        "too short to share: OpenCV's default of one per core cost 16 % more CPU per tick on 2 cores and "
+        "raised frame-to-setpoint p95 from 3.8 to 5.1 ms",
+    )
 
     @field_validator("adaptive_window_px")
     @classmethod

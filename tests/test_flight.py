@@ -13,6 +13,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import cv2
 import pytest
 from mcap.reader import make_reader
 
@@ -115,11 +116,22 @@ def test_lands_on_a_pad_moving_at_one_metre_per_second(monkeypatch: pytest.Monke
         def __init__(self, mission: MissionConfig) -> None:
             # a first run compiles perception's kernels for ~12 s: that must happen on the ground
             vehicles_when_perception_built.append((flight.fake, flight.vehicle))
+            opencv_threads.append(cv2.getNumThreads())
             super().__init__(mission)
 
     monkeypatch.setattr(lander.app, "Perception", WatchedPerception)
-    summary = asyncio.run(_fly(flight))
+    opencv_threads: list[int] = []
+    before = cv2.getNumThreads()
+    cv2.setNumThreads(2)
+    try:
+        summary = asyncio.run(_fly(flight))
+        threads_after = cv2.getNumThreads()
+    finally:
+        cv2.setNumThreads(before)
     assert vehicles_when_perception_built == [(None, None)]
+    # OpenCV's pool is the mission's while flying (one thread by default), and given back after
+    assert opencv_threads == [flight.mission.perception.opencv_threads] == [1]
+    assert threads_after == 2
     assert summary.outcome == "landed", summary.lines()
     assert summary.exit_code == 0
     assert "commit" in _phases(summary)
