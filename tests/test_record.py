@@ -246,7 +246,7 @@ def test_a_full_disk_stops_the_recording_not_the_flight(tmp_path: Path) -> None:
 
 
 class _StalledDisk(io.RawIOBase):
-    """A file whose writes block while ``stalled`` is clear (an SD card or network disk that hangs),
+    """A file whose writes block while ``flowing`` is clear (an SD card or network disk that hangs),
     then go through."""
 
     def __init__(self, path: Path) -> None:
