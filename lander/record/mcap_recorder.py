@@ -229,8 +229,8 @@ class McapRecorder:
         per_tick_ms = 1e3 * self.writer_cpu_s / max(self.ticks_written, 1)
         lines = [
             f"recorded {self.ticks_written} ticks, {self.frames_written} frames "
-            f"({self.frames_dropped} frames dropped) to {self.path}; the writer used "
-            f"{per_tick_ms:.2f} ms of CPU per tick"
+            f"({self.frames_dropped} frames dropped) to {self.path}; over the whole recording the "
+            f"writer used {per_tick_ms:.2f} ms of CPU per tick"
         ]
         if self._failed:
             lines.append(f"recording stopped early: {self._failed}")
@@ -304,15 +304,11 @@ class McapRecorder:
             return
         cpu_s = time.thread_time()
         self._write_safely(item)
-        now = time.monotonic()
-        if now - self._last_flush_s >= _FLUSH_EVERY_S:
-            self._flush()
-            self._last_flush_s = now
+        self._flush_if_due()
         self.writer_cpu_s += time.thread_time() - cpu_s
 
     # ------------------------------------------------------------------ the writer thread
     def _run(self) -> None:
-        last_flush = time.monotonic()
         done = False
         while not done:
             done = self._closing.wait(_DRAIN_EVERY_S)
@@ -322,10 +318,13 @@ class McapRecorder:
             # frames after the records they belong with: those queued now, not any arriving meanwhile
             for _ in range(len(frames)):
                 self._write_safely(frames.popleft())
-            if time.monotonic() - last_flush >= _FLUSH_EVERY_S:
-                self._flush()
-                last_flush = time.monotonic()
+            self._flush_if_due()
         self.writer_cpu_s = time.thread_time()  # this thread's CPU since it started
+
+    def _flush_if_due(self) -> None:
+        if time.monotonic() - self._last_flush_s >= _FLUSH_EVERY_S:
+            self._flush()
+            self._last_flush_s = time.monotonic()
 
     def _flush(self) -> None:
         """Close the open chunk and hand it to the OS: what a SIGKILL cannot take back."""
