@@ -1,0 +1,272 @@
+"""Real autopilots in software: boot PX4 SITL (SIH) or ArduCopter SITL, fresh, on ports of their own.
+
+Where the autopilot lives comes from the environment: ``PX4_SITL`` names a folder with
+``bin/px4`` and ``etc/`` (``../shared/sitl/px4``, or PX4's own ``build/px4_sitl_default``);
+``ARDUPILOT_SITL`` one with ``bin/arducopter`` (and ``defaults/copter.parm``, else ArduPilot's
+defaults are its own).  Every boot gets an empty working directory and free ports, so flights can
+run beside each other and beside anything else that uses the standard 14540/5760.
+
+PX4's module commands (``px4-param``, ``px4-commander``…) are symlinks to ``px4`` in a build; a
+copied tree may hold them as plain files (a read-only copy that flattened the links), so the boot
+lays a private ``bin/`` of real links beside the working directory.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import socket
+import subprocess
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+AutopilotKind = Literal["px4", "ardupilot"]
+_ENV = {"px4": "PX4_SITL", "ardupilot": "ARDUPILOT_SITL"}
+_READY_MARKER = {"px4": "Ready for takeoff", "ardupilot": ""}
+
+
+class SitlError(Exception):
+    """The SITL cannot be found or would not boot; the message says what is missing."""
+
+
+@dataclass(frozen=True, slots=True)
+class SitlInstall:
+    kind: AutopilotKind
+    root: Path
+
+    @property
+    def binary(self) -> Path:
+        return self.root / "bin" / ("px4" if self.kind == "px4" else "arducopter")
+
+
+def locate(kind: AutopilotKind, environ: dict[str, str] | None = None) -> SitlInstall:
+    """The install named by the environment, checked; a :class:`SitlError` says what is missing."""
+    env = os.environ if environ is None else environ
+    name = _ENV[kind]
+    value = env.get(name)
+    if not value:
+        raise SitlError(f"{name} is not set: point it at a {kind} SITL folder (e.g. ../shared/sitl/{kind})")
+    install = SitlInstall(kind, Path(value).resolve())
+    if not install.binary.is_file() or not os.access(install.binary, os.X_OK):
+        raise SitlError(f"{name}={value}: no executable {install.binary.relative_to(install.root)} there")
+    if kind == "px4" and not (install.root / "etc" / "init.d-posix" / "rcS").is_file():
+        raise SitlError(f"{name}={value}: no etc/init.d-posix/rcS (PX4's ROMFS) there")
+    return install
+
+
+def free_port(kind: int = socket.SOCK_DGRAM) -> int:
+    with socket.socket(socket.AF_INET, kind) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _tcp_free(port: int) -> bool:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        try:
+            s.bind(("127.0.0.1", port))
+        except OSError:
+            return False
+    return True
+
+
+def _px4_bin(install: SitlInstall, into: Path) -> Path:
+    """A private bin/ whose module commands are real links to px4 (see the module docstring)."""
+    src = install.root / "bin"
+    into.mkdir(parents=True)
+    (into / "px4").symlink_to(install.binary)
+    for entry in src.iterdir():
+        if not entry.name.startswith("px4-"):
+            continue
+        if entry.is_symlink() or entry.stat().st_size <= 8:
+            (into / entry.name).symlink_to("px4")  # a module command: px4 dispatches on argv[0]
+        else:
+            (into / entry.name).symlink_to(entry)  # px4-alias.sh and the like
+    return into / "px4"
+
+
+class SitlAutopilot:
+    """One fresh boot of a SITL autopilot.  ``start()``, fly against :attr:`url`, ``stop()``."""
+
+    def __init__(
+        self,
+        install: SitlInstall,
+        root: Path,
+        instance: int = 0,
+        params: dict[str, float] | None = None,
+    ) -> None:
+        self.install = install
+        self.root = root
+        self.instance = instance
+        self.params = params or {}
+        self.log_path = root / "autopilot.log"
+        self._proc: subprocess.Popen[bytes] | None = None
+        self.url = ""
+
+    @property
+    def kind(self) -> AutopilotKind:
+        return self.install.kind
+
+    def start(self, ready_timeout_s: float = 30.0) -> None:
+        if self.root.exists() and any(self.root.iterdir()):
+            raise SitlError(f"{self.root} is not empty: a fresh boot needs an empty directory")
+        self.root.mkdir(parents=True, exist_ok=True)
+        work = self.root / "work"
+        work.mkdir()
+        env = dict(os.environ)
+        if self.kind == "px4":
+            api_remote = free_port()
+            env.update(
+                PX4_SIM_MODEL="sihsim_quadx",
+                PX4_SIMULATOR="sihsim",
+                PX4_SIM_SPEED_FACTOR="1",
+                PX4_API_REMOTE_PORT=str(api_remote),
+                PX4_API_LOCAL_PORT=str(free_port()),
+                PX4_GCS_LOCAL_PORT=str(free_port()),
+                PX4_GCS_REMOTE_PORT=str(free_port()),
+            )
+            env.update({f"PX4_PARAM_{k}": str(v) for k, v in self.params.items()})
+            binary = _px4_bin(self.install, self.root / "bin")
+            argv = [str(binary), "-d", "-w", str(work), "-i", str(self.instance), str(self.install.root / "etc")]
+            self.url = f"udpin://127.0.0.1:{api_remote}"
+        else:
+            instance = self.instance or self._free_ardupilot_instance()
+            self.instance = instance
+            defaults = self.install.root / "defaults" / "copter.parm"
+            argv = [str(self.install.binary), "--model", "quad", "-w", "-I", str(instance)]
+            extra = self.root / "extra.parm"
+            files = [str(defaults)] if defaults.is_file() else []
+            if self.params:
+                extra.write_text("".join(f"{k} {v}\n" for k, v in self.params.items()))
+                files.append(str(extra))
+            if files:
+                argv += ["--defaults", ",".join(files)]
+            self.url = f"tcpout://127.0.0.1:{5760 + 10 * instance}"
+        log = self.log_path.open("wb")
+        self._proc = subprocess.Popen(
+            argv, cwd=work, env=env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+            start_new_session=True,
+        )
+        log.close()
+        self._wait_booted(ready_timeout_s)
+
+    def _free_ardupilot_instance(self) -> int:
+        # SERIAL0..2 are TCP 5760/5762/5763 + 10·I; start above the standard instance 0
+        for instance in range(1 + os.getpid() % 40, 200):
+            base = 5760 + 10 * instance
+            if all(_tcp_free(base + k) for k in (0, 2, 3)):
+                return instance
+        raise SitlError("no free ArduPilot SITL instance (TCP 5760 + 10·I) found")
+
+    def _wait_booted(self, timeout_s: float) -> None:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            assert self._proc is not None
+            if self._proc.poll() is not None:
+                raise SitlError(f"{self.kind} SITL exited at boot ({self._proc.returncode}): see {self.log_path}")
+            text = self.log_path.read_bytes().decode(errors="replace")
+            if self.kind == "px4" and _READY_MARKER["px4"] in text:
+                return
+            if self.kind == "ardupilot" and _tcp_listening(5760 + 10 * self.instance):
+                return  # SERIAL0 waits for lander: the simulation starts when it connects
+            time.sleep(0.2)
+        self.stop()
+        raise SitlError(f"{self.kind} SITL not booted within {timeout_s:.0f} s: see {self.log_path}")
+
+    def stop(self) -> None:
+        proc, self._proc = self._proc, None
+        if proc is None or proc.poll() is not None:
+            return
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGTERM)
+        try:
+            proc.wait(5.0)
+        except subprocess.TimeoutExpired:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(5.0)
+
+    def alive(self) -> bool:
+        return self._proc is not None and self._proc.poll() is None
+
+    def __enter__(self) -> SitlAutopilot:
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+
+def _tcp_listening(port: int) -> bool:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.settimeout(0.2)
+        # a probe connection would be SERIAL0's first client: only look, via the bind test
+        try:
+            s.bind(("127.0.0.1", port))
+        except OSError:
+            return True
+    return False
+
+
+def _merge(base: dict[str, object], dotted: dict[str, object]) -> dict[str, object]:
+    out = dict(base)
+    for key, value in dotted.items():
+        node = out
+        parts = key.split(".")
+        for part in parts[:-1]:
+            child = node.get(part)
+            child = dict(child) if isinstance(child, dict) else {}
+            node[part] = child
+            node = child
+        node[parts[-1]] = value
+    return out
+
+
+def fly(
+    install: SitlInstall,
+    mission_path: Path,
+    out_dir: Path,
+    overrides: dict[str, object] | None = None,
+    lander: list[str] | None = None,
+    timeout_s: float = 400.0,
+) -> dict[str, object]:
+    """One whole `lander fly` against a fresh boot: its JSON summary, with its exit code.
+
+    ``overrides`` are dotted mission keys (``sim.ugv.speed_mps``); the connection url is the
+    boot's.  The autopilot's log, lander's log and the flight's MCAP stay in ``out_dir``.
+    """
+    import json
+    import sys
+
+    import yaml
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    autopilot = SitlAutopilot(install, out_dir / "sitl")
+    autopilot.start()
+    try:
+        base = yaml.safe_load(mission_path.read_text())
+        pad = base.get("pad")
+        if isinstance(pad, str) and not Path(pad).is_absolute():
+            base["pad"] = str((mission_path.parent / pad).resolve())
+        mission = _merge(base, {**(overrides or {}), "connection.url": autopilot.url})
+        mission_file = out_dir / "mission.yaml"
+        mission_file.write_text(yaml.safe_dump(mission, sort_keys=False))
+        argv = [*(lander or [sys.executable, "-m", "lander"]), "fly", "--config", str(mission_file)]
+        argv += ["--record", str(out_dir / "flight.mcap"), "--json", "--json-logs"]
+        with (out_dir / "lander.log").open("wb") as err:
+            try:
+                done = subprocess.run(
+                    argv, stdout=subprocess.PIPE, stderr=err, stdin=subprocess.DEVNULL, timeout=timeout_s
+                )
+            except subprocess.TimeoutExpired:
+                return {"outcome": "harness_timeout", "exit_code": None, "autopilot": install.kind}
+        lines = [ln for ln in done.stdout.decode(errors="replace").splitlines() if ln.startswith("{")]
+        summary: dict[str, object] = json.loads(lines[-1]) if lines else {"outcome": "no_summary"}
+        summary["exit_code"] = done.returncode
+        summary["autopilot"] = install.kind
+        summary["autopilot_alive"] = autopilot.alive()
+        return summary
+    finally:
+        autopilot.stop()
