@@ -37,6 +37,7 @@ from lander.fsm import TERMINAL, Phase
 from lander.perception.frame import FrameResult, Perception, TrackingPerception
 from lander.pipeline import LandingPipeline, TickInputs
 from lander.record.base import NullRecorder, Recorder, TickTimings
+from lander.sim.judge import Touchdown
 from lander.telemetry import Command, LandedState, Setpoint
 from lander.vehicle.base import VehicleError, VehicleFailure
 from lander.vehicle.mavsdk_vehicle import MavsdkVehicle
@@ -83,8 +84,9 @@ class FlightSummary:
     outcome: str  # landed | missed | crashed | aborted | released | link_lost | vehicle_error | ...
     exit_code: int
     message: str = ""
-    time_to_land_s: float | None = None
-    touchdown_error_m: float | None = None
+    time_to_land_s: float | None = None  # first accepted detection to first contact (truth when known)
+    touchdown_error_m: float | None = None  # by the simulator's truth, when there is one
+    touchdown_rel_speed_mps: tuple[float, float] | None = None  # horizontal, vertical
     retries: int = 0
     ticks: int = 0
     frames: int = 0
@@ -102,6 +104,10 @@ class FlightSummary:
     processing_p95_s: float | None = None
     latency_ratio_p95: float | None = None
     record_path: str | None = None
+    # a virtual camera around an external autopilot: frames rendered from its estimate, not truth
+    camera_estimate_frames: int | None = None
+    camera_fallbacks: int | None = None
+    camera_fallback_s: float | None = None
     transitions: list[dict[str, Any]] = field(default_factory=list)
 
     def as_json(self) -> dict[str, Any]:
@@ -125,6 +131,11 @@ class FlightSummary:
             f" (ratio {f(self.latency_ratio_p95, '', 2).strip()}); event-loop lag max "
             f"{self.loop_lag_max_s * 1e3:.1f} ms, p99 {self.loop_lag_p99_s * 1e3:.1f} ms",
         ]
+        if self.camera_fallbacks:
+            out.append(
+                f"  camera fell back to the autopilot's estimate {self.camera_fallbacks} times, "
+                f"{self.camera_fallback_s or 0.0:.1f} s in all ({self.camera_estimate_frames} frames)"
+            )
         if self.cpu_per_tick_s is not None:
             line = f"  process CPU {self.cpu_per_tick_s * 1e3:.2f} ms per tick in flight"
             if self.recorder_cpu_per_tick_s:
@@ -486,6 +497,8 @@ class Flight:
                 )
                 if self.fake is not None:
                     self.recorder.truth(start, self.fake.camera_view())
+                elif self.external is not None and self.external.last_view is not None:
+                    self.recorder.truth(start, self.external.last_view)
                 if out.transition is not None:
                     tr = out.transition
                     log.info("transition", source=tr.source.value, target=tr.target.value, reason=tr.reason)
@@ -532,16 +545,29 @@ class Flight:
         outcome = self._judged("landed")
         return outcome, ExitCode.LANDED if outcome == "landed" else ExitCode.NOT_LANDED, ""
 
-    def _judged(self, default: str) -> str:
-        """With the built-in vehicle, the truth judges the touchdown (never the pipeline)."""
-        if self.fake is None or default != "landed":
-            return default
-        from lander.sim.lockstep import touchdown_outcome
+    def _truth_touchdown(self) -> Touchdown | None:
+        if self.fake is not None:
+            td: Touchdown | None = self.fake.px4.world.touchdown
+            return td
+        if self.external is not None:
+            return self.external.touchdown  # type: ignore[no-any-return]
+        return None
 
-        td = self.fake.px4.world.touchdown
+    def _judged(self, default: str) -> str:
+        """With a simulated world, the truth judges the touchdown (never the pipeline)."""
+        if default != "landed" or self.mission.sim is None:
+            return default
+        if self.external is not None and self.external.use.truth_frames == 0:
+            log.warning("no simulator truth: the landing is not judged, only reported by the pipeline")
+            return default
+        if self.fake is None and self.external is None:
+            return default
+        from lander.sim.judge import touchdown_outcome
+
+        td = self._truth_touchdown()
         if td is None:
             return "timeout"
-        return touchdown_outcome(self.fake.px4.sim, td)
+        return touchdown_outcome(self.mission.sim, td)
 
     async def _wait_landed(self) -> None:
         vehicle = self.vehicle
@@ -625,6 +651,8 @@ class Flight:
             await self.vehicle.close()
         if self.fake is not None:
             self.fake.close()
+        if self.external is not None:
+            self.external.close()
 
     def _summary(self, outcome: str, code: int, message: str) -> FlightSummary:
         pipeline = self.pipeline
@@ -644,10 +672,17 @@ class Flight:
                 for t in pipeline.fsm.history
             ]
             touchdown = next((t for t in pipeline.fsm.history if t.target is Phase.TOUCHDOWN), None)
-            if touchdown is not None and pipeline.first_detection_s is not None:
-                ttl = touchdown.time_s - pipeline.first_detection_s
-        if self.fake is not None and self.fake.px4.world.touchdown is not None:
-            td_error = self.fake.px4.world.touchdown.error_m
+            contact_s = touchdown.time_s if touchdown is not None else None
+            if self.external is not None and self.external.touchdown_clock_s is not None:
+                contact_s = self.external.touchdown_clock_s
+            if contact_s is not None and pipeline.first_detection_s is not None:
+                ttl = contact_s - pipeline.first_detection_s
+        td = self._truth_touchdown()
+        rel_speed = None
+        if td is not None:
+            td_error = td.error_m
+            rel_speed = (td.horizontal_speed_mps, td.vertical_speed_mps)
+        use = self.external.use if self.external is not None else None
         gaps = np.diff(self._send_times_s) if len(self._send_times_s) > 1 else np.array([])
         rate = None
         if len(self._send_times_s) > 1:
@@ -681,6 +716,10 @@ class Flight:
             cpu_per_tick_s=cpu_per_tick,
             recorder_cpu_per_tick_s=recorder_per_tick,
             record_path=self.record_path,
+            touchdown_rel_speed_mps=rel_speed,
+            camera_estimate_frames=use.estimate_frames if use else None,
+            camera_fallbacks=use.fallbacks if use else None,
+            camera_fallback_s=use.fallback_s if use else None,
             transitions=transitions,
         )
 

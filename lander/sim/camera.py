@@ -20,6 +20,7 @@ from lander.camera.base import decode_jpeg_grey
 from lander.config import IntrinsicsConfig, MissionConfig, PadConfig
 from lander.frames import CameraMount
 from lander.perception.layout import PadImage, PadLayout, render_pad
+from lander.sim.robot import ROOF_SIZE_M
 
 Vec = NDArray[np.float64]
 Mat = NDArray[np.float64]
@@ -27,7 +28,6 @@ Mat = NDArray[np.float64]
 _GROUND_PX_PER_M = 20.0
 _GROUND_HALF_M = 40.0
 _GROUND_SCALE = 4  # ground rendered at 1/4 resolution
-ROOF_SIZE_M = (0.7, 0.9)  # the robot's roof: width (robot right) × length (robot forward)
 _NOISE_SHIFT_ROWS = 48
 _NOISE_BANK = 8
 _SCENERY_SEED = 20211

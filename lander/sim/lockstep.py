@@ -22,7 +22,8 @@ from lander.fsm import TERMINAL, Phase, Transition
 from lander.perception.frame import FrameResult, Perception, TrackingPerception
 from lander.pipeline import LandingPipeline, TickInputs, TickOutput
 from lander.record.base import Recorder, TickTimings
-from lander.sim.camera import ROOF_SIZE_M, CameraView, PadRenderer, as_delivered
+from lander.sim.camera import CameraView, PadRenderer, as_delivered
+from lander.sim.judge import Touchdown, contact, touchdown_outcome
 from lander.sim.quadrotor import Quadrotor, QuadState
 from lander.sim.robot import GroundRobot
 from lander.telemetry import Command, FlightMode, LandedState, Telemetry
@@ -31,15 +32,6 @@ Vec = NDArray[np.float64]
 
 _MIN_TICK_RATE_HZ = 20.0
 _AUTOPILOT_LAND_MPS = 0.7
-
-
-@dataclass(frozen=True, slots=True)
-class Touchdown:
-    time_s: float
-    on_roof: bool
-    error_m: float
-    horizontal_speed_mps: float
-    vertical_speed_mps: float
 
 
 @dataclass
@@ -103,11 +95,7 @@ class World:
         return np.asarray(w.mean_ned_mps) + self.gust
 
     def _surface_d_m(self, pos: Vec) -> tuple[float, bool]:
-        rel = pos[:2] - self.robot.position_ne_m
-        c, s = math.cos(self.robot.heading_rad), math.sin(self.robot.heading_rad)
-        fwd = c * rel[0] + s * rel[1]
-        right = -s * rel[0] + c * rel[1]
-        if abs(right) <= ROOF_SIZE_M[0] / 2 and abs(fwd) <= ROOF_SIZE_M[1] / 2:
+        if self.robot.roof_contains(pos[:2]):
             return -self.sim.ugv.roof_height_m, True
         return 0.0, False
 
@@ -139,17 +127,8 @@ class World:
 
     def _contact(self, surface_d: float, on_roof: bool) -> None:
         q = self.quad.state
-        pad = self.robot.pad_center_ned_m()
-        robot_v = self.robot.velocity_ne_mps() if on_roof else np.zeros(2)
-        rel_h = q.velocity_ned_mps[:2] - robot_v
         if self.touchdown is None:
-            self.touchdown = Touchdown(
-                time_s=self.time_s,
-                on_roof=on_roof,
-                error_m=float(math.hypot(*(q.position_ned_m[:2] - pad[:2]))),
-                horizontal_speed_mps=float(math.hypot(*rel_h)),
-                vertical_speed_mps=float(q.velocity_ned_mps[2]),
-            )
+            self.touchdown = contact(self.time_s, self.robot, q.position_ned_m, q.velocity_ned_mps)
         q.position_ned_m[2] = surface_d - self.sim.uav.leg_height_m
         q.on_ground = True
         q.accel_ned_mps2 = np.zeros(3)
@@ -319,18 +298,6 @@ def run_landing(
             break
 
     return _judge(seed, world, pipeline, aborted_before_touchdown, released, frames, detections, ticks)
-
-
-def touchdown_outcome(sim: SimConfig, td: Touchdown) -> str:
-    """landed (on the roof, near the centre, gently), crashed (too fast) or missed."""
-    too_fast = td.vertical_speed_mps > sim.landed_max_vertical_speed_mps or (
-        td.on_roof and td.horizontal_speed_mps > sim.landed_max_horizontal_speed_mps
-    )
-    if too_fast:
-        return "crashed"
-    if td.on_roof and td.error_m <= sim.landed_radius_m:
-        return "landed"
-    return "missed"
 
 
 def _judge(

@@ -10,6 +10,7 @@ from numpy.typing import NDArray
 from lander.config import SimUgvConfig, UgvPath
 
 Vec = NDArray[np.float64]
+ROOF_SIZE_M = (0.7, 0.9)  # the robot's roof: width (robot right) × length (robot forward)
 
 
 class GroundRobot:
@@ -54,6 +55,14 @@ class GroundRobot:
 
     def velocity_ne_mps(self) -> Vec:
         return self.speed_mps * np.array([math.cos(self.heading_rad), math.sin(self.heading_rad)])
+
+    def roof_contains(self, position_ne_m: Vec) -> bool:
+        """Whether a point (north, east) lies over the roof's footprint."""
+        rel = position_ne_m[:2] - self.position_ne_m
+        c, s = math.cos(self.heading_rad), math.sin(self.heading_rad)
+        forward = c * rel[0] + s * rel[1]
+        right = -s * rel[0] + c * rel[1]
+        return bool(abs(right) <= ROOF_SIZE_M[0] / 2 and abs(forward) <= ROOF_SIZE_M[1] / 2)
 
     def pad_center_ned_m(self) -> Vec:
         return np.array([self.position_ne_m[0], self.position_ne_m[1], -self.cfg.roof_height_m])

@@ -129,7 +129,15 @@ class SitlAutopilot:
             )
             env.update({f"PX4_PARAM_{k}": str(v) for k, v in self.params.items()})
             binary = _px4_bin(self.install, self.root / "bin")
-            argv = [str(binary), "-d", "-w", str(work), "-i", str(self.instance), str(self.install.root / "etc")]
+            argv = [
+                str(binary),
+                "-d",
+                "-w",
+                str(work),
+                "-i",
+                str(self.instance),
+                str(self.install.root / "etc"),
+            ]
             self.url = f"udpin://127.0.0.1:{api_remote}"
         else:
             instance = self.instance or self._free_ardupilot_instance()
@@ -146,7 +154,12 @@ class SitlAutopilot:
             self.url = f"tcpout://127.0.0.1:{5760 + 10 * instance}"
         log = self.log_path.open("wb")
         self._proc = subprocess.Popen(
-            argv, cwd=work, env=env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+            argv,
+            cwd=work,
+            env=env,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
             start_new_session=True,
         )
         log.close()
@@ -165,7 +178,9 @@ class SitlAutopilot:
         while time.monotonic() < deadline:
             assert self._proc is not None
             if self._proc.poll() is not None:
-                raise SitlError(f"{self.kind} SITL exited at boot ({self._proc.returncode}): see {self.log_path}")
+                raise SitlError(
+                    f"{self.kind} SITL exited at boot ({self._proc.returncode}): see {self.log_path}"
+                )
             text = self.log_path.read_bytes().decode(errors="replace")
             if self.kind == "px4" and _READY_MARKER["px4"] in text:
                 return

@@ -1,11 +1,11 @@
 """The MAVSDK 4 adapter (``mavsdk.asyncio``): the only module that imports mavsdk.
 
-It flies PX4 and ArduPilot alike.  What differs, handled here: ArduPilot streams nothing until
-rates are requested (so every stream's rate is set at connect); MAVSDK's offboard is ArduPilot's
-GUIDED; ``offboard.stop()`` leaves PX4 in HOLD but ArduPilot in BRAKE (both count as ours, not a
-takeover); ArduPilot's estimator takes ~40 s after boot (``wait_ready`` waits for it).  A setpoint
-with NaN never leaves (:func:`lander.control.safety.bounded_setpoint`), and once the flight mode
-leaves offboard without our asking, nothing is sent again in this run: the pilot always wins.
+It flies PX4 and ArduPilot alike; what differs between them is a profile
+(:mod:`lander.vehicle.profiles`) chosen from the heartbeat: which modes our own commands lead to,
+which messages must be requested at connect, which simulator message is the truth.  Commands go
+to the system id the vehicle has (never an assumed 1).  A setpoint with NaN never leaves
+(:func:`lander.control.safety.bounded_setpoint`), and once the flight mode leaves offboard without
+our asking, nothing is sent again in this run: the pilot always wins.
 """
 
 from __future__ import annotations
@@ -33,6 +33,7 @@ from lander.control.safety import bounded_setpoint
 from lander.frames import Attitude, attitude_at, geodetic_to_ned, rot_from_quaternion
 from lander.telemetry import FlightMode, LandedState, Setpoint, Telemetry
 from lander.vehicle.base import VehicleError, VehicleFailure, VehicleTruth
+from lander.vehicle.profiles import PX4, AutopilotProfile, profile_for
 
 log = structlog.get_logger("lander.vehicle")
 
@@ -102,9 +103,14 @@ class MavsdkVehicle:
         self._expected_modes: set[FlightMode] = set()
         self._released = False
         self.setpoints_sent = 0
-        self._home: tuple[float, float, float] | None = None
+        self.profile: AutopilotProfile = PX4
+        self.system_id = 1
+        # the truth's origin, latched from its first sample (on the ground, before arming) and never
+        # moved: PX4 re-sends HOME_POSITION every ~2 s with a drifting altitude
+        self._truth_origin: tuple[float, float, float] | None = None
         self._truth: VehicleTruth | None = None
         self._direct: MavlinkDirectAsync | None = None
+        self._truth_requested = False
         self._attitudes: deque[tuple[float, Attitude]] = deque(maxlen=200)
 
     # ------------------------------------------------------------------ connection
@@ -126,7 +132,17 @@ class MavsdkVehicle:
         self._action = ActionAsync(system)
         self._offboard = OffboardAsync(system)
         self._telemetry = TelemetryAsync(system)
-        log.info("autopilot connected", url=url, autopilot=str(await system.autopilot_type()))
+        self._direct = MavlinkDirectAsync(system)
+        autopilot = str(await system.autopilot_type())
+        self.profile = profile_for(autopilot)
+        self.system_id = int(await system.get_system_id())
+        log.info(
+            "autopilot connected",
+            url=url,
+            autopilot=autopilot,
+            profile=self.profile.name,
+            system_id=self.system_id,
+        )
         await self._request_rates()
 
     async def _request_rates(self) -> None:
@@ -147,6 +163,37 @@ class MavsdkVehicle:
                 await asyncio.wait_for(request, 3.0)
             except (TimeoutError, Exception) as exc:  # a refused rate is not fatal
                 log.warning("telemetry rate not set", stream=name, error=str(exc) or type(exc).__name__)
+        # what MAVSDK does not ask for itself (ArduPilot: SYS_STATUS, behind is_armable)
+        for message_id, hz in self.profile.streams_hz:
+            if not await self._set_interval(message_id, hz):
+                log.warning("telemetry rate not set", message_id=message_id)
+
+    async def _set_interval(self, message_id: int, rate_hz: float) -> bool:
+        """MAV_CMD_SET_MESSAGE_INTERVAL to the vehicle's own system id; True when accepted."""
+        assert self._direct is not None
+        fields = {
+            "target_system": self.system_id,
+            "target_component": 1,  # MAV_COMP_ID_AUTOPILOT1
+            "command": 511,
+            "confirmation": 0,
+            "param1": float(message_id),
+            "param2": 1e6 / rate_hz,
+            "param3": 0.0,
+            "param4": 0.0,
+            "param5": 0.0,
+            "param6": 0.0,
+            "param7": 0.0,
+        }
+        command = MavlinkMessage(message_name="COMMAND_LONG", fields_json=json.dumps(fields))
+        try:
+            ack = await asyncio.wait_for(self._direct.send_command(command), 5.0)
+        except Exception as exc:  # no answer, or no MavlinkDirect support
+            log.warning(
+                "message interval not set", message_id=message_id, error=str(exc) or type(exc).__name__
+            )
+            return False
+        result = json.loads(ack.fields_json).get("result") if ack.fields_json else None
+        return bool(result == 0)
 
     async def close(self) -> None:
         if self._mavsdk is not None:
@@ -165,9 +212,9 @@ class MavsdkVehicle:
             group.create_task(self._follow(tel.subscribe_flight_mode(), self._on_mode))
             group.create_task(self._follow(tel.subscribe_battery(), self._on_battery))
             group.create_task(self._follow(tel.subscribe_health(), self._on_health))
-            group.create_task(self._follow(tel.subscribe_home(), self._on_home))
-            if self._direct is not None:
-                stream = self._direct.subscribe_message("HIL_STATE_QUATERNION")
+            if self._truth_requested:
+                assert self._direct is not None
+                stream = self._direct.subscribe_message(self.profile.truth_message)
                 group.create_task(self._follow(stream, self._on_truth))
 
     async def _follow(self, stream: AsyncIterator[T], handler: Callable[[T], None]) -> None:
@@ -207,58 +254,35 @@ class MavsdkVehicle:
         self._armable = bool(health.is_armable)
         self._position_ok = bool(health.is_local_position_ok)
 
-    def _on_home(self, home: Any) -> None:
-        lat, lon, alt = float(home.latitude_deg), float(home.longitude_deg), float(home.absolute_altitude_m)
-        if all(math.isfinite(x) for x in (lat, lon, alt)):
-            self._home = (lat, lon, alt)
-
     def _on_truth(self, message: Any) -> None:
-        if self._home is None:
-            return
-        f = json.loads(message.fields_json)
-        q = f.get("attitude_quaternion")
-        if not q or len(q) != 4:
-            return
-        north, east, down = geodetic_to_ned(f["lat"] * 1e-7, f["lon"] * 1e-7, f["alt"] * 1e-3, self._home)
+        if message.system_id != self.system_id:
+            return  # another vehicle's simulator
         try:
-            rot = rot_from_quaternion(float(q[0]), float(q[1]), float(q[2]), float(q[3]))
+            sample = self.profile.parse_truth(json.loads(message.fields_json))
+        except (KeyError, TypeError, ValueError):
+            return
+        if sample is None:
+            return
+        if self._truth_origin is None:
+            self._truth_origin = (sample.lat_deg, sample.lon_deg, sample.alt_m)
+            log.info("simulator truth: origin latched", lat_deg=sample.lat_deg, lon_deg=sample.lon_deg)
+        ned = geodetic_to_ned(sample.lat_deg, sample.lon_deg, sample.alt_m, self._truth_origin)
+        try:
+            rot = rot_from_quaternion(*sample.quaternion_wxyz)
         except ValueError:
             return
-        self._truth = VehicleTruth(
-            self._clock.now_s(),
-            (north, east, down),
-            (f["vx"] * 0.01, f["vy"] * 0.01, f["vz"] * 0.01),
-            rot,
-        )
+        self._truth = VehicleTruth(self._clock.now_s(), ned, sample.velocity_ned_mps, rot)
 
     async def request_truth(self, rate_hz: float) -> bool:
-        """Ask for the simulator's true state (PX4 SIH sends HIL_STATE_QUATERNION when asked)."""
-        assert self._system is not None
-        self._direct = MavlinkDirectAsync(self._system)
-        fields = {
-            "target_system": 1,
-            "target_component": 1,
-            "command": 511,  # MAV_CMD_SET_MESSAGE_INTERVAL
-            "confirmation": 0,
-            "param1": 115.0,  # HIL_STATE_QUATERNION
-            "param2": 1e6 / rate_hz,
-            "param3": 0.0,
-            "param4": 0.0,
-            "param5": 0.0,
-            "param6": 0.0,
-            "param7": 0.0,
-        }
-        command = MavlinkMessage(message_name="COMMAND_LONG", fields_json=json.dumps(fields))
-        try:
-            ack = await asyncio.wait_for(self._direct.send_command(command), 5.0)
-        except Exception as exc:  # older autopilots, no MavlinkDirect support: use the estimate
-            log.warning("simulator truth not available; the camera renders from the estimate", error=str(exc))
-            return False
-        result = json.loads(ack.fields_json).get("result") if ack.fields_json else None
-        if result != 0:
-            log.warning("simulator truth refused; the camera renders from the estimate", result=result)
-            return False
-        return True
+        """Ask for the simulator's true state (the profile's message: PX4 SIH's
+        HIL_STATE_QUATERNION, ArduPilot SITL's SIM_STATE).  Its NED origin is its first sample."""
+        self._truth_requested = await self._set_interval(self.profile.truth_message_id, rate_hz)
+        if not self._truth_requested:
+            log.warning(
+                "simulator truth refused; the camera renders from the estimate",
+                message=self.profile.truth_message,
+            )
+        return self._truth_requested
 
     def truth(self) -> VehicleTruth | None:
         return self._truth
@@ -336,7 +360,7 @@ class MavsdkVehicle:
             await asyncio.wait_for(self._action.set_takeoff_altitude(float(altitude_m)), 3.0)
         except (TimeoutError, ActionError) as exc:
             log.warning("takeoff altitude not set; the autopilot's own is used", error=str(exc))
-        self._expected_modes |= {FlightMode.TAKEOFF, FlightMode.HOLD}
+        self._expected_modes |= self.profile.after_takeoff
         await self._call(VehicleFailure.TAKEOFF_FAILED, "takeoff refused", self._action.takeoff())
 
     async def start_offboard(self, first: Setpoint) -> None:
@@ -359,9 +383,7 @@ class MavsdkVehicle:
             safe = Setpoint((0.0, 0.0, 0.0), 0.0 if not math.isfinite(setpoint.yaw_deg) else setpoint.yaw_deg)
         vn, ve, vd = safe.velocity_ned_mps
         try:
-            # Setting a setpoint only queues a MAVLink message in MAVSDK (no round trip), so it is
-            # called directly: an executor hop per setpoint added ~1 ms of frame-to-setpoint latency.
-            self._offboard._plugin.set_velocity_ned(VelocityNedYaw(vn, ve, vd, safe.yaw_deg))
+            await self._offboard.set_velocity_ned(VelocityNedYaw(vn, ve, vd, safe.yaw_deg))
         except OffboardError as exc:
             log.warning("setpoint not sent", error=str(exc))
             return False
@@ -373,7 +395,7 @@ class MavsdkVehicle:
             return False
         return await self._send(setpoint)
 
-    def _leave_offboard(self, expected: set[FlightMode]) -> None:
+    def _leave_offboard(self, expected: frozenset[FlightMode]) -> None:
         self._expected_modes |= expected
         self._offboard_active = False
 
@@ -381,25 +403,24 @@ class MavsdkVehicle:
         assert self._offboard is not None
         if self._released:
             return
-        # PX4 goes to HOLD, ArduPilot to BRAKE (OTHER to us): both are ours.
-        self._leave_offboard({FlightMode.HOLD, FlightMode.OTHER})
+        self._leave_offboard(self.profile.after_stop)
         await self._call(VehicleFailure.COMMAND_FAILED, "offboard stop failed", self._offboard.stop())
 
     async def land(self) -> None:
         assert self._action is not None
         if self._released:
             return
-        self._leave_offboard({FlightMode.LAND, FlightMode.HOLD, FlightMode.OTHER})
+        self._leave_offboard(self.profile.after_land)
         await self._call(VehicleFailure.COMMAND_FAILED, "land refused", self._action.land())
 
     async def hold(self) -> None:
         assert self._action is not None
         if self._released:
             return
-        self._leave_offboard({FlightMode.HOLD, FlightMode.OTHER})
+        self._leave_offboard(self.profile.after_hold)
         await self._call(VehicleFailure.COMMAND_FAILED, "hold refused", self._action.hold())
 
     async def disarm(self) -> None:
         assert self._action is not None
-        self._leave_offboard({FlightMode.HOLD, FlightMode.OTHER, FlightMode.LAND})
+        self._leave_offboard(self.profile.after_stop | self.profile.after_land)
         await self._call(VehicleFailure.COMMAND_FAILED, "disarm refused", self._action.disarm())

@@ -1,0 +1,115 @@
+"""What differs between autopilots, as data: one small profile each, chosen from the heartbeat.
+
+The MAVSDK adapter is one class; where PX4 and ArduPilot behave differently it asks the profile:
+which flight modes our own commands lead to (anything else while we fly is a pilot's takeover),
+which messages must be requested at connect (ArduPilot streams nothing unasked, and MAVSDK's
+``is_armable`` comes from SYS_STATUS), and which simulator message carries the true state.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from lander.telemetry import FlightMode
+
+# MAVLink message ids (common dialect)
+SYS_STATUS = 1
+SIM_STATE = 108
+HIL_STATE_QUATERNION = 115
+HOME_POSITION = 242
+EXTENDED_SYS_STATE = 245
+
+
+@dataclass(frozen=True, slots=True)
+class TruthSample:
+    """A simulator's true state, geodetic, as the autopilot's SITL sends it."""
+
+    lat_deg: float
+    lon_deg: float
+    alt_m: float
+    velocity_ned_mps: tuple[float, float, float]
+    quaternion_wxyz: tuple[float, float, float, float]
+
+
+def _finite(*values: float) -> bool:
+    return all(math.isfinite(v) for v in values)
+
+
+def px4_truth(f: Mapping[str, Any]) -> TruthSample | None:
+    """PX4 SIH's HIL_STATE_QUATERNION: degE7, mm, cm/s."""
+    q = f.get("attitude_quaternion")
+    if not q or len(q) != 4:
+        return None
+    s = TruthSample(
+        f["lat"] * 1e-7,
+        f["lon"] * 1e-7,
+        f["alt"] * 1e-3,
+        (f["vx"] * 0.01, f["vy"] * 0.01, f["vz"] * 0.01),
+        (float(q[0]), float(q[1]), float(q[2]), float(q[3])),
+    )
+    return s if _finite(s.lat_deg, s.lon_deg, s.alt_m, *s.velocity_ned_mps, *s.quaternion_wxyz) else None
+
+
+def ardupilot_truth(f: Mapping[str, Any]) -> TruthSample | None:
+    """ArduPilot SITL's SIM_STATE: the integer degE7 fields when sent (float32 degrees resolve only
+    ~0.4 m), metres, m/s."""
+    lat = f["lat_int"] * 1e-7 if f.get("lat_int") else float(f["lat"])
+    lon = f["lon_int"] * 1e-7 if f.get("lon_int") else float(f["lon"])
+    s = TruthSample(
+        lat,
+        lon,
+        float(f["alt"]),
+        (float(f["vn"]), float(f["ve"]), float(f["vd"])),
+        (float(f["q1"]), float(f["q2"]), float(f["q3"]), float(f["q4"])),
+    )
+    return s if _finite(s.lat_deg, s.lon_deg, s.alt_m, *s.velocity_ned_mps, *s.quaternion_wxyz) else None
+
+
+@dataclass(frozen=True, slots=True)
+class AutopilotProfile:
+    name: str
+    truth_message: str
+    truth_message_id: int
+    parse_truth: Callable[[Mapping[str, Any]], TruthSample | None]
+    # messages requested by MAV_CMD_SET_MESSAGE_INTERVAL at connect, with their rates
+    streams_hz: tuple[tuple[int, float], ...]
+    # the modes our own commands lead to: any other mode while we fly is a takeover
+    after_takeoff: frozenset[FlightMode]
+    after_stop: frozenset[FlightMode]
+    after_land: frozenset[FlightMode]
+    after_hold: frozenset[FlightMode]
+
+
+PX4 = AutopilotProfile(
+    name="px4",
+    truth_message="HIL_STATE_QUATERNION",
+    truth_message_id=HIL_STATE_QUATERNION,
+    parse_truth=px4_truth,
+    streams_hz=(),
+    after_takeoff=frozenset({FlightMode.TAKEOFF, FlightMode.HOLD}),
+    after_stop=frozenset({FlightMode.HOLD}),
+    after_land=frozenset({FlightMode.LAND, FlightMode.HOLD}),
+    after_hold=frozenset({FlightMode.HOLD}),
+)
+
+# MAVSDK reports ArduCopter's GUIDED as offboard, BRAKE and LOITER as OTHER.
+ARDUPILOT = AutopilotProfile(
+    name="ardupilot",
+    truth_message="SIM_STATE",
+    truth_message_id=SIM_STATE,
+    parse_truth=ardupilot_truth,
+    streams_hz=((SYS_STATUS, 2.0), (EXTENDED_SYS_STATE, 5.0), (HOME_POSITION, 0.5)),
+    after_takeoff=frozenset({FlightMode.TAKEOFF, FlightMode.HOLD, FlightMode.OFFBOARD}),
+    after_stop=frozenset({FlightMode.HOLD, FlightMode.OTHER}),
+    after_land=frozenset({FlightMode.LAND, FlightMode.OTHER}),
+    after_hold=frozenset({FlightMode.HOLD, FlightMode.OTHER}),
+)
+
+
+def profile_for(autopilot_type: str) -> AutopilotProfile:
+    """From MAVSDK's ``Autopilot`` enum name (``PX4``, ``ARDUPILOT``, ``UNKNOWN``): PX4 unless
+    it says ArduPilot, since PX4 is what MAVSDK assumes too."""
+    return ARDUPILOT if "ARDU" in autopilot_type.upper() else PX4
