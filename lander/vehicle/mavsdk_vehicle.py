@@ -133,7 +133,8 @@ class MavsdkVehicle:
         self._offboard = OffboardAsync(system)
         self._telemetry = TelemetryAsync(system)
         self._direct = MavlinkDirectAsync(system)
-        autopilot = str(await system.autopilot_type())
+        kind = await system.autopilot_type()  # mavsdk.autopilot.Autopilot, an IntEnum
+        autopilot = getattr(kind, "name", str(kind))
         self.profile = profile_for(autopilot)
         self.system_id = int(await system.get_system_id())
         log.info(
