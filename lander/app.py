@@ -33,7 +33,7 @@ from lander.camera.base import CameraError, FrameSource
 from lander.camera.capture import CameraCapture, CameraHealth
 from lander.clock import Clock, MonotonicClock
 from lander.config import AbortAction, MissionConfig
-from lander.fsm import TERMINAL, Phase
+from lander.fsm import TERMINAL, Event, Phase
 from lander.perception.frame import FrameResult, Perception, TrackingPerception
 from lander.pipeline import LandingPipeline, TickInputs
 from lander.record.base import NullRecorder, Recorder, TickTimings
@@ -539,9 +539,16 @@ class Flight:
             return "released", ExitCode.PILOT, "a pilot took over"
         if phase is Phase.ABORT:
             last = self.pipeline.fsm.history[-1] if self.pipeline.fsm.history else None
-            await self._safe_stop(last.reason if last else "abort")
-            await self._wait_landed()
-            return self._judged("aborted"), ExitCode.NOT_LANDED, last.reason if last else "aborted"
+            reason = last.reason if last else "aborted"
+            await self._safe_stop(reason)
+            if not await self._wait_landed():
+                return "left_armed", ExitCode.NOT_LANDED, f"{reason}; the vehicle is still armed"
+            if last is not None and last.event is Event.DISARM_TIMEOUT:
+                # it had touched down; only the disarm took the autopilot's own land
+                outcome = self._judged("landed")
+                code = ExitCode.LANDED if outcome == "landed" else ExitCode.NOT_LANDED
+                return outcome, code, reason
+            return self._judged("aborted"), ExitCode.NOT_LANDED, reason
         outcome = self._judged("landed")
         return outcome, ExitCode.LANDED if outcome == "landed" else ExitCode.NOT_LANDED, ""
 
@@ -569,21 +576,33 @@ class Flight:
             return "timeout"
         return touchdown_outcome(self.mission.sim, td)
 
-    async def _wait_landed(self) -> None:
+    async def _wait_landed(self) -> bool:
+        """After a hand-over: True once the vehicle is disarmed (or a pilot has it).  Still armed
+        on the ground at the end, it is sent a disarm, and the run says so loudly."""
         vehicle = self.vehicle
         assert vehicle is not None
         if vehicle.released:
-            return
+            return True
         deadline = self.clock.now_s() + _LANDING_WAIT_S
         while self.clock.now_s() < deadline:
             tel = vehicle.telemetry()
             if tel is not None and not tel.armed:
                 log.info("vehicle landed and disarmed")
-                return
+                return True
             if self.stop_requested.is_set():
-                return
+                return True  # a signal: the autopilot's land has the vehicle, as asked
             await asyncio.sleep(0.2)
-        log.warning("vehicle still armed after the hand-over; the autopilot has it")
+        tel = vehicle.telemetry()
+        if tel is not None and tel.landed_state is LandedState.ON_GROUND:
+            try:
+                await vehicle.disarm()
+                log.error("vehicle was left armed on the ground after the hand-over: disarm commanded")
+                return False
+            except VehicleError as exc:
+                log.error("VEHICLE LEFT ARMED ON THE GROUND: disarm refused", error=exc.message)
+                return False
+        log.error("VEHICLE STILL ARMED after the hand-over; the autopilot has it")
+        return False
 
     async def _link_lost(self) -> tuple[str, ExitCode, str]:
         m = self.mission

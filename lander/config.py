@@ -342,6 +342,9 @@ class FsmConfig(_Model):
     search_timeout_s: PositiveFloat = 60.0
     fresh_fix_max_age_s: PositiveFloat = Field(0.25, description="descend only on a detection this recent")
     disarm_delay_s: NonNegFloat = 0.5
+    disarm_timeout_s: PositiveFloat = Field(
+        15.0, description="after touchdown, hand over to the autopilot's land if it has not disarmed by then"
+    )
     go_around_climb_m: PositiveFloat = 1.0
 
 
@@ -412,6 +415,17 @@ class SimTelemetryConfig(_Model):
     velocity_noise_mps: NonNegFloat = 0.03
     drift_mps: NonNegFloat = Field(0.01, description="random-walk rate of the position drift")
     attitude_noise_deg: NonNegFloat = 0.2
+    # The estimator's velocity error, which the autopilot's velocity loop tracks against (so the
+    # vehicle truly flies setpoint - bias), and the position error it leaves behind until GNSS
+    # pulls it back.  Measured on PX4 v1.17 SITL (SIH): 0.11-0.31 m/s std, ~2 s correlation,
+    # position 0.07-0.20 m std; ArduPilot SITL: 0.05 m/s, 0.02 m (docs/results.md).
+    velocity_bias_std_mps: NonNegFloat = Field(
+        0.2, description="std of the estimator's horizontal velocity error (Gauss-Markov)"
+    )
+    velocity_bias_time_constant_s: PositiveFloat = Field(2.0, description="its correlation time")
+    position_correction_time_constant_s: PositiveFloat = Field(
+        1.5, description="the velocity error integrates into the position estimate, pulled back this fast"
+    )
 
 
 class SimFaultsConfig(_Model):

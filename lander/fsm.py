@@ -56,6 +56,7 @@ class Event(StrEnum):
     TOUCHED_DOWN = "touched_down"
     DISARMED = "disarmed"
     DISARM_DELAY_DONE = "disarm_delay_done"
+    DISARM_TIMEOUT = "disarm_timeout"
     AT_ALTITUDE = "at_altitude"
     AT_WAYPOINT = "at_waypoint"
     PAD_TRACKED = "pad_tracked"
@@ -93,6 +94,8 @@ TRANSITIONS: dict[tuple[Phase, Event], Phase] = {
     (Phase.GO_AROUND, Event.FIX_STALE): Phase.LOST,
     (Phase.TOUCHDOWN, Event.DISARM_DELAY_DONE): Phase.DISARM,
     (Phase.DISARM, Event.DISARMED): Phase.DONE,
+    # the autopilot kept refusing to disarm: its own LAND disarms when its land detector agrees
+    (Phase.DISARM, Event.DISARM_TIMEOUT): Phase.ABORT,
 }
 # Failsafes and a pilot's takeover apply in every phase that still flies.
 for _phase in AIRBORNE:
@@ -125,7 +128,8 @@ class Observations:
     battery_low: bool
     outside_geofence: bool
     mission_timed_out: bool
-    landed: bool
+    landed: bool  # the autopilot's land detector
+    contact: bool  # our own: commanded down near the pad, no longer descending
     armed: bool
     altitude_reached: bool
     at_waypoint: bool
@@ -139,6 +143,7 @@ class Observations:
     retries_exhausted: bool
     search_timed_out: bool
     disarm_delay_done: bool
+    disarm_timed_out: bool = False
 
 
 def events_for(phase: Phase, obs: Observations) -> list[tuple[Event, str]]:
@@ -148,6 +153,8 @@ def events_for(phase: Phase, obs: Observations) -> list[tuple[Event, str]]:
         out.append((Event.PILOT_TAKEOVER, "flight mode left offboard: the pilot has control"))
     if obs.landed and phase in AIRBORNE:
         out.append((Event.TOUCHED_DOWN, "vehicle reports it is on the ground"))
+    elif obs.contact and phase in AIRBORNE:
+        out.append((Event.TOUCHED_DOWN, "ground contact: commanded down, no longer descending"))
     if obs.battery_low:
         out.append((Event.BATTERY_LOW, "battery below the abort threshold"))
     if obs.outside_geofence:
@@ -156,6 +163,8 @@ def events_for(phase: Phase, obs: Observations) -> list[tuple[Event, str]]:
         out.append((Event.MISSION_TIMEOUT, "mission time limit reached"))
     if not obs.armed and phase is Phase.DISARM:
         out.append((Event.DISARMED, "vehicle disarmed"))
+    if obs.disarm_timed_out:
+        out.append((Event.DISARM_TIMEOUT, "the autopilot refused to disarm: its own land takes over"))
     if obs.disarm_delay_done:
         out.append((Event.DISARM_DELAY_DONE, "settled on the pad"))
     if obs.retries_exhausted:

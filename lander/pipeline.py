@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lander.config import AbortAction, MissionConfig
+from lander.control.contact import ContactDetector
 from lander.control.landing import (
     ControlOutput,
     DescentGate,
@@ -24,6 +25,7 @@ from lander.control.landing import (
     relative_lead_m,
 )
 from lander.control.pid import clamp
+from lander.estimation.dead_reckoning import DeadReckoning
 from lander.estimation.target import PositionHistory, TargetEstimate, TargetFilter, UpdateResult
 from lander.frames import wrap_angle_rad
 from lander.fsm import AIRBORNE, Event, Observations, Phase, StateMachine, Transition
@@ -79,8 +81,10 @@ class LandingPipeline:
     def __init__(self, mission: MissionConfig, start_time_s: float = 0.0) -> None:
         self.mission = mission
         self.filter = TargetFilter(mission.estimator)
-        self.history = PositionHistory()
+        self.history = PositionHistory()  # dead-reckoned positions: the pad's frame
+        self.dead_reckoning = DeadReckoning()
         self.controller = LandingController(mission.controller)
+        self.contact = ContactDetector()
         self.fsm = StateMachine(entered_s=start_time_s)
         self.start_time_s = start_time_s
         self.last_time_s: float | None = None
@@ -116,8 +120,10 @@ class LandingPipeline:
         pos_ok = _finite(tel.position_ned_m) and _finite(tel.velocity_ned_mps)
         pos = np.asarray(tel.position_ned_m, np.float64)
         vel = np.asarray(tel.velocity_ned_mps, np.float64)
+        nav = pos
         if pos_ok:
-            self.history.add(tel.time_s, pos)
+            nav = self.dead_reckoning.update(tel.time_s, pos, vel)
+            self.history.add(tel.time_s, nav)
             if self.home_ned_m is None:
                 self.home_ned_m = pos.copy()
         if self.yaw_sp_deg is None and math.isfinite(tel.attitude.yaw_rad):
@@ -129,7 +135,7 @@ class LandingPipeline:
         obs = None
         transition = None
         if pos_ok:
-            obs, height, err_h, miss = self._observe(t, tel, pos, vel, est)
+            obs, height, err_h, miss = self._observe(t, tel, pos, nav, vel, est)
             transition = self.fsm.step(obs)
             if transition is not None:
                 self._enter(transition, pos)
@@ -139,7 +145,7 @@ class LandingPipeline:
                 Event.PILOT_TAKEOVER, "flight mode left offboard (no position): the pilot has control", t
             )
 
-        setpoint, command, control = self._act(t, dt, tel, pos, vel, est, pos_ok, height, err_h)
+        setpoint, command, control = self._act(t, dt, tel, pos, nav, vel, est, pos_ok, height, err_h)
         record = TickRecord(t, self.fsm.phase, obs, est, update, control, height, err_h, miss)
         return TickOutput(t, setpoint, command, self.fsm.phase, transition, record)
 
@@ -167,8 +173,10 @@ class LandingPipeline:
         return result
 
     def _observe(
-        self, t: float, tel: Telemetry, pos: Vec, vel: Vec, est: TargetEstimate | None
+        self, t: float, tel: Telemetry, pos: Vec, nav: Vec, vel: Vec, est: TargetEstimate | None
     ) -> tuple[Observations, float | None, float | None, float | None]:
+        """``pos`` is the autopilot's position (absolute tasks), ``nav`` the dead-reckoned one the
+        pad estimate lives in (everything relative to the pad)."""
         m = self.mission
         c = m.controller
         phase = self.fsm.phase
@@ -178,8 +186,8 @@ class LandingPipeline:
         height = err_h = miss = None
         aligned = misaligned = commit_ok = miss_predicted = False
         if est is not None:
-            height = float(est.position_ned_m[2] - pos[2])
-            e = relative_lead_m(pos, vel, est.position_ned_m, est.velocity_ned_mps, c.lead_time_s)
+            height = float(est.position_ned_m[2] - nav[2])
+            e = relative_lead_m(nav, vel, est.position_ned_m, est.velocity_ned_mps, c.lead_time_s)
             err_h = float(math.hypot(e[0], e[1]))
             cone = descent_cone_m(c, height)
             aligned = err_h <= cone
@@ -188,7 +196,7 @@ class LandingPipeline:
             accel = est.acceleration_ned_mps2
             miss = predicted_miss_m(e, rel_v, height, c.commit_speed_mps, accel)
             td_speed = predicted_touchdown_speed_mps(rel_v, height, c.commit_speed_mps, accel)
-            offset = est.position_ned_m - pos
+            offset = est.position_ned_m - nav
             err_now = float(math.hypot(offset[0], offset[1]))
             low = height <= c.commit_height_m
             commit_ok = (
@@ -206,6 +214,12 @@ class LandingPipeline:
             else:
                 self.low_misaligned_since_s = None
         prediction_valid = est is not None and est.age_s <= m.fsm.lost_timeout_s
+        descending_phase = phase in (Phase.COMMIT, Phase.DESCEND)
+        contact = descending_phase and self.contact.step(
+            t, self.controller.last_mps[2], float(vel[2]), height
+        )
+        if not descending_phase:
+            self.contact.reset()
         climb_done = False
         if phase is Phase.REACQUIRE:
             climb_done = pos[2] <= search_d + m.fsm.takeoff_tolerance_m
@@ -223,6 +237,7 @@ class LandingPipeline:
             ),
             mission_timed_out=t - self.start_time_s > m.fsm.mission_timeout_s,
             landed=tel.landed_state is LandedState.ON_GROUND,
+            contact=contact,
             armed=tel.armed,
             altitude_reached=abs(pos[2] - search_d) <= m.fsm.takeoff_tolerance_m,
             at_waypoint=math.hypot(pos[0] - wp[0], pos[1] - wp[1]) <= m.fsm.waypoint_radius_m,
@@ -240,6 +255,7 @@ class LandingPipeline:
             search_timed_out=phase is Phase.SEARCH and self.fsm.time_in_phase_s(t) > m.fsm.search_timeout_s,
             disarm_delay_done=phase is Phase.TOUCHDOWN
             and self.fsm.time_in_phase_s(t) >= m.fsm.disarm_delay_s,
+            disarm_timed_out=phase is Phase.DISARM and self.fsm.time_in_phase_s(t) >= m.fsm.disarm_timeout_s,
         )
         return obs, height, err_h, miss
 
@@ -272,6 +288,7 @@ class LandingPipeline:
         dt: float,
         tel: Telemetry,
         pos: Vec,
+        nav: Vec,
         vel: Vec,
         est: TargetEstimate | None,
         pos_ok: bool,
@@ -296,9 +313,10 @@ class LandingPipeline:
         wp = m.fsm.search_waypoint_ned_m
         out: ControlOutput
         if phase in (Phase.TOUCHDOWN, Phase.DISARM):
-            pad_v = est.velocity_ned_mps if est is not None else np.zeros(3)
-            # On the roof: move with it, press down gently, never up or sideways.
-            v = ctrl.emit((float(pad_v[0]), float(pad_v[1]), _TOUCHDOWN_PUSH_MPS), dt, slew=False)
+            # On the roof, the feet carry the vehicle with the robot: ask for the velocity it has,
+            # so the autopilot demands no acceleration and no tilt (chasing the pad on the ground
+            # tilts it, and a tilted ArduPilot never detects its landing); press down gently.
+            v = ctrl.emit((float(vel[0]), float(vel[1]), _TOUCHDOWN_PUSH_MPS), dt, slew=False)
             command = Command.DISARM if phase is Phase.DISARM else Command.NONE
             return Setpoint(v, yaw), command, None
         if phase is Phase.TAKEOFF:
@@ -309,7 +327,7 @@ class LandingPipeline:
             weight = self.filter.feedforward_weight(est.velocity_std_at_fix_mps)
             vz = ctrl.hold_altitude_mps(search_d - float(pos[2]))
             out = ctrl.track(
-                pos,
+                nav,
                 vel,
                 est.position_ned_m,
                 est.velocity_ned_mps,
@@ -327,7 +345,7 @@ class LandingPipeline:
             vertical = self._vertical(t, phase, pos, est, height, err_h)
             weight = self.filter.feedforward_weight(est.velocity_std_at_fix_mps)
             out = ctrl.track(
-                pos,
+                nav,
                 vel,
                 est.position_ned_m,
                 est.velocity_ned_mps,

@@ -81,6 +81,8 @@ class World:
         self.renderer = PadRenderer.for_mission(mission, seed)
         self.gust = np.zeros(3)
         self.drift = np.zeros(3)
+        self.velocity_bias = np.zeros(3)  # the estimator's velocity error (horizontal)
+        self.position_error = np.zeros(3)  # what that error left in the position estimate
         self.battery = 1.0
         self.flight_mode = FlightMode.OFFBOARD
         self.touchdown: Touchdown | None = None
@@ -99,9 +101,21 @@ class World:
             return -self.sim.ugv.roof_height_m, True
         return 0.0, False
 
+    def _estimator_error(self, dt_s: float) -> None:
+        t = self.sim.telemetry
+        if t.velocity_bias_std_mps > 0.0:
+            a = min(dt_s / t.velocity_bias_time_constant_s, 1.0)
+            kick = t.velocity_bias_std_mps * math.sqrt(2.0 * a) * self.rng.standard_normal(2)
+            self.velocity_bias[:2] = self.velocity_bias[:2] * (1.0 - a) + kick
+        leak = min(dt_s / t.position_correction_time_constant_s, 1.0)
+        self.position_error = self.position_error + (self.velocity_bias * dt_s - self.position_error * leak)
+
     def step(self, dt_s: float, velocity_sp: Vec, yaw_sp_rad: float) -> None:
         q = self.quad.state
         self.robot.step(dt_s)
+        self._estimator_error(dt_s)
+        # the autopilot's velocity loop closes on its estimate: truly it flies setpoint - bias
+        velocity_sp = velocity_sp - self.velocity_bias
         wind = self.wind(dt_s)
         self.battery = max(0.0, self.battery - self.sim.faults.battery_drain_per_s * dt_s)
         if q.on_ground:
@@ -140,8 +154,13 @@ class World:
             max(dt_since_last_s, 0.0)
         ) * self.rng.standard_normal(3)
         self.drift[2] *= 0.5
-        pos = q.position_ned_m + self.drift + t.position_noise_m * self.rng.standard_normal(3)
-        vel = q.velocity_ned_mps + t.velocity_noise_mps * self.rng.standard_normal(3)
+        pos = (
+            q.position_ned_m
+            + self.drift
+            + self.position_error
+            + t.position_noise_m * self.rng.standard_normal(3)
+        )
+        vel = q.velocity_ned_mps + self.velocity_bias + t.velocity_noise_mps * self.rng.standard_normal(3)
         roll, pitch = q.tilt()
         noise = np.radians(t.attitude_noise_deg) * self.rng.standard_normal(3)
         return Telemetry(
