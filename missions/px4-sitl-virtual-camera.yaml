@@ -1,8 +1,9 @@
 # PX4's own SITL (SIH, headless) with lander's virtual robot and camera: see docs/flying.md.
-#   make px4_sitl sihsim_quadx        (in PX4-Autopilot)
+#   make px4_sitl sihsim_quadx        (in PX4-Autopilot; or ../shared/sitl/px4, see docs/flying.md)
 #   lander fly --config missions/px4-sitl-virtual-camera.yaml
 # PX4 flies; lander renders the camera from PX4 SIH's true state (HIL_STATE_QUATERNION), and the
-# pad lies on the ground (roof height 0) because SIH knows no robot to land on.
+# pad lies on the ground (roof height 0) because SIH knows no robot to land on.  The geofence is
+# wide: the robot drives on, and a 40 m fence aborted every moving mission that took a while.
 name: px4-sitl-virtual-camera
 pad: pads/thesis.yaml
 connection:
@@ -14,7 +15,7 @@ controller:
   max_horizontal_speed_mps: 5.0
 fsm:
   search_altitude_m: 6.0
-  geofence_radius_m: 40.0
+  geofence_radius_m: 150.0
   geofence_max_altitude_m: 15.0
   battery_abort_fraction: 0.2
   mission_timeout_s: 180.0
