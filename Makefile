@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-dev
 MISSION ?= missions/sim-moving-1ms.yaml
 
-.PHONY: fly test lint typecheck bench campaign clean install
+.PHONY: fly test sitl-test sitl-table lint typecheck bench campaign clean install
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -22,6 +22,17 @@ fly: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+# Whole flights against the real autopilots (real time, ~10 min): PX4_SITL and ARDUPILOT_SITL name
+# the SITL folders (../shared/sitl/px4 and ../shared/sitl/ardupilot here, or builds of your own).
+sitl-test: $(STAMP)
+	@missing=""; for v in PX4_SITL ARDUPILOT_SITL; do [ -n "$$(printenv $$v)" ] || missing="$$missing $$v"; done; \
+	if [ -n "$$missing" ]; then echo "sitl-test: set$$missing (folders of PX4 SITL with bin/px4 and etc/, ArduCopter SITL with bin/arducopter), e.g. PX4_SITL=../shared/sitl/px4 ARDUPILOT_SITL=../shared/sitl/ardupilot make sitl-test" >&2; exit 2; fi
+	$(BIN)/python -m pytest -q -m sitl tests/sitl
+
+# The sim-to-SITL table of docs/results.md: 10 flights per scenario and autopilot (about an hour).
+sitl-table: $(STAMP)
+	$(BIN)/python bench/sitl_table.py --flights 10
 
 lint: $(STAMP)
 	$(BIN)/ruff check lander tests bench

@@ -111,7 +111,8 @@ def main() -> int:
                 flush=True,
             )
     print(
-        "\n| autopilot, scenario | landed | error by truth p50 / p95 (m) | time to land p50 / p95 (s) | outcomes |"
+        "\n| autopilot, scenario | landed | error by truth p50 / p95 (m) "
+        "| time to land p50 / p95 (s) | outcomes |"
     )
     print("|---|---|---|---|---|")
     for autopilot, name, overrides in scenarios:

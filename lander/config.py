@@ -286,6 +286,11 @@ class ControllerConfig(_Model):
         "the same confidence as the velocity feed-forward)",
     )
     max_pad_accel_mps2: NonNegFloat = Field(3.0, description="estimated pad acceleration used, at most")
+    compensate_shortfall: bool = Field(
+        True,
+        description="add the autopilot's observed velocity shortfall (setpoint sent minus velocity "
+        "reported) while following the pad (control/tracking.py)",
+    )
     pad_accel_deadband_mps2: NonNegFloat = Field(
         0.3, description="estimated pad acceleration below this is treated as noise (soft dead band)"
     )
@@ -370,11 +375,14 @@ class SimUavConfig(_Model):
     max_accel_down_mps2: PositiveFloat = 3.0
     attitude_time_constant_s: PositiveFloat = 0.08
     velocity_p_per_s: PositiveFloat = 1.8  # PX4 MPC_XY_VEL_P_ACC
-    velocity_i_per_s2: NonNegFloat = 0.4  # PX4 MPC_XY_VEL_I_ACC
+    # PX4's MPC_XY_VEL_I_ACC is 0.4, but measured on PX4 v1.17 SITL in offboard the vehicle flew
+    # 0.2-0.4 m/s short of a 1.3 m/s setpoint for over 10 s: a weak integrator against drag
+    # reproduces that (docs/results.md, "the fake against PX4 SITL")
+    velocity_i_per_s2: NonNegFloat = 0.1
     velocity_d: NonNegFloat = 0.2  # PX4 MPC_XY_VEL_D_ACC
     vertical_p_per_s: PositiveFloat = 4.0  # PX4 MPC_Z_VEL_P_ACC
     vertical_i_per_s2: NonNegFloat = 2.0
-    drag_per_s: NonNegFloat = Field(0.25, description="linear drag on airspeed, per second")
+    drag_per_s: NonNegFloat = Field(0.5, description="linear drag on airspeed, per second")
     leg_height_m: NonNegFloat = Field(0.10, description="body centre to feet")
 
 
@@ -439,6 +447,13 @@ class SimFaultsConfig(_Model):
     )
     link_drop_at_s: NonNegFloat | None = Field(None, description="fake autopilot: MAVLink goes silent here")
     link_drop_for_s: NonNegFloat = 0.0
+    velocity_bias_ned_mps: Vec2 = Field(
+        (0.0, 0.0), description="a constant error in the estimated velocity, which the vehicle flies"
+    )
+    position_reset_at_s: NonNegFloat | None = Field(
+        None, description="the estimator's position jumps here (an EKF reset or lane switch)"
+    )
+    position_reset_ned_m: Vec3 = Field((0.0, 0.0, 0.0), description="by this much")
 
 
 class SimAutopilotConfig(_Model):

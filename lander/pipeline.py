@@ -129,6 +129,8 @@ class LandingPipeline:
         if self.yaw_sp_deg is None and math.isfinite(tel.attitude.yaw_rad):
             self.yaw_sp_deg = math.degrees(tel.attitude.yaw_rad)
 
+        if pos_ok:
+            self.controller.observe(t, dt, vel)
         update = self._ingest(inputs.frame)
         est = self.filter.estimate(t)
         height = err_h = miss = None

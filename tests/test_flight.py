@@ -234,9 +234,13 @@ def test_virtual_camera_against_an_external_autopilot_uses_its_truth() -> None:
 
     summary, flight = asyncio.run(go())
     assert flight.fake is None and flight.external is not None
-    assert flight.external.used_truth > 0  # rendered from HIL_STATE_QUATERNION, not the estimate
+    assert flight.external.use.truth_frames > 0  # rendered from HIL_STATE_QUATERNION, not the estimate
+    assert summary.camera_fallbacks == 0 and summary.camera_estimate_frames == 0
     assert summary.outcome == "landed", summary.lines()
     assert summary.exit_code == 0
+    # judged by the truth at first contact, as in the lockstep simulator: not by the pipeline
+    assert summary.touchdown_error_m is not None and summary.touchdown_error_m <= 0.10
+    assert summary.touchdown_rel_speed_mps is not None
 
 
 def test_a_camera_that_cannot_open_is_a_clear_camera_error() -> None:

@@ -150,3 +150,41 @@ def test_cli_sim_without_sim_section(tmp_path: Path, capsys: pytest.CaptureFixtu
     p.write_text("name: live\n")
     assert main(["sim", "--config", str(p)]) == 2
     assert "no `sim:` section" in capsys.readouterr().err
+
+
+def _with_faults(mission: MissionConfig, **faults: object) -> MissionConfig:
+    assert mission.sim is not None
+    sim = mission.sim.model_copy(update={"faults": mission.sim.faults.model_copy(update=faults)})
+    return mission.model_copy(update={"sim": sim})
+
+
+@pytest.mark.parametrize("bias", [(0.5, 0.0), (0.0, -0.5), (0.35, 0.35)])
+def test_a_biased_velocity_estimate_still_lands_on_the_pad(bias: tuple[float, float]) -> None:
+    """The vehicle flies setpoint − bias (as PX4's velocity loop closes on its estimate): the
+    dead-reckoned pad frame feeds the bias forward away instead of hovering beside the pad."""
+    mission = _with_faults(
+        load_mission(ROOT / "missions/thesis_moving_1mps.yaml"), velocity_bias_ned_mps=bias
+    )
+    result = run_landing(mission, seed=2)
+    assert result.outcome == "landed"
+    assert result.touchdown_error_m is not None and result.touchdown_error_m <= 0.10
+    assert result.retries == 0
+
+
+def test_a_position_reset_mid_descent_still_lands_on_the_pad() -> None:
+    base = load_mission(ROOT / "missions/thesis_moving_1mps.yaml")
+    clean = run_landing(base, seed=3)
+    descend = next(t.time_s for t in clean.transitions if t.target is Phase.DESCEND)
+    commit = next(t.time_s for t in clean.transitions if t.target is Phase.COMMIT)
+    mid = 0.5 * (descend + commit)
+    mission = _with_faults(base, position_reset_at_s=mid, position_reset_ned_m=(1.0, -0.8, 0.0))
+    seen: list[float] = []
+
+    def watch(inputs: TickInputs, out: TickOutput, world: World) -> None:
+        if abs(inputs.time_s - mid) < 0.05:
+            seen.append(float(world.position_reset[0]))
+
+    result = run_landing(mission, seed=3, on_tick=lambda i, o, w: watch(i, o, w))
+    assert any(x == 1.0 for x in seen), "the reset did not happen mid-descent"
+    assert result.outcome == "landed"
+    assert result.touchdown_error_m is not None and result.touchdown_error_m <= 0.10

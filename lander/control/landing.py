@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 
 from lander.config import ControllerConfig
 from lander.control.pid import HorizontalPid, PidTerms, clamp, limit_norm
+from lander.control.tracking import VelocityShortfall
 
 Vec = NDArray[np.float64]
 
@@ -91,6 +92,12 @@ class LandingController:
         self.cfg = cfg
         self.pid = HorizontalPid(cfg.horizontal)
         self.last_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self.shortfall = VelocityShortfall()  # made up for while following the pad
+
+    def observe(self, time_s: float, dt_s: float, vehicle_velocity_mps: Vec) -> None:
+        """Once a tick, before the law: how far the vehicle falls short of what it was sent."""
+        v = (float(vehicle_velocity_mps[0]), float(vehicle_velocity_mps[1]))
+        self.shortfall.update(time_s, dt_s, v, (self.last_mps[0], self.last_mps[1]))
 
     def reset(self, last_mps: tuple[float, float, float] | None = None) -> None:
         """Bumpless restart: keep the last setpoint as the slew-limit origin."""
@@ -184,5 +191,9 @@ class LandingController:
         # towards the vehicle, full gain lunges at where it was seen, then must reverse, and the
         # tilt of that reversal swings the camera off the pad.
         k = self.cfg.uncertain_position_gain + (1.0 - self.cfg.uncertain_position_gain) * weight
-        target = (ff[0] + k * terms.output_mps[0], ff[1] + k * terms.output_mps[1], vertical_mps)
+        horizontal = (ff[0] + k * terms.output_mps[0], ff[1] + k * terms.output_mps[1])
+        if self.cfg.compensate_shortfall:
+            sn, se = self.shortfall.estimate_mps
+            horizontal = (horizontal[0] + sn, horizontal[1] + se)
+        target = (horizontal[0], horizontal[1], vertical_mps)
         return ControlOutput(self.emit(target, dt_s), terms, ff, gate)

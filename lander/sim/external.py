@@ -69,6 +69,7 @@ class ExternalWorld:
         self.touchdown: Touchdown | None = None
         self.touchdown_clock_s: float | None = None  # when, on the app's clock
         self.last_view: CameraView | None = None  # the latest view rendered from truth (recorded)
+        self._ground_shift_d_m: float | None = None
 
     def time_s(self) -> float:
         return self._clock.now_s() - self._t0_s
@@ -80,6 +81,15 @@ class ExternalWorld:
             step = min(dt, 0.02)
             self._robot.step(step)
             dt -= step
+
+    def _ground_shift(self, first_d_m: float) -> float:
+        """Where the ground is: a vehicle that sits disarmed at the first truth sample rests on
+        it, its body centre a leg above (PX4 SIH's local frame puts the resting body at 0); one
+        already flying leaves the estimate's frame as it is."""
+        tel = self._telemetry()
+        if tel is not None and not tel.armed:
+            return first_d_m + self._leg_m
+        return 0.0
 
     def _judge_contact(self, position_ned_m: np.ndarray, velocity_ned_mps: np.ndarray) -> None:
         surface_d = -self._sim.ugv.roof_height_m if self._robot.roof_contains(position_ned_m[:2]) else 0.0
@@ -124,8 +134,10 @@ class ExternalWorld:
             self._fell_back(now, not fresh)
             if truth is not None and fresh:
                 self.use.truth_frames += 1
-                # the origin is the ground the vehicle booted on: its body centre sat a leg above it
-                position = np.asarray(truth.position_ned_m, np.float64) - np.array([0.0, 0.0, self._leg_m])
+                position = np.asarray(truth.position_ned_m, np.float64)
+                if self._ground_shift_d_m is None:
+                    self._ground_shift_d_m = self._ground_shift(float(position[2]))
+                position[2] -= self._ground_shift_d_m
                 velocity = np.asarray(truth.velocity_ned_mps, np.float64)
                 self._judge_contact(position, velocity)
                 view = CameraView(

@@ -83,6 +83,7 @@ class World:
         self.drift = np.zeros(3)
         self.velocity_bias = np.zeros(3)  # the estimator's velocity error (horizontal)
         self.position_error = np.zeros(3)  # what that error left in the position estimate
+        self.position_reset = np.zeros(3)  # a jump of the estimate (sim.faults.position_reset_*)
         self.battery = 1.0
         self.flight_mode = FlightMode.OFFBOARD
         self.touchdown: Touchdown | None = None
@@ -109,13 +110,23 @@ class World:
             self.velocity_bias[:2] = self.velocity_bias[:2] * (1.0 - a) + kick
         leak = min(dt_s / t.position_correction_time_constant_s, 1.0)
         self.position_error = self.position_error + (self.velocity_bias * dt_s - self.position_error * leak)
+        faults = self.sim.faults
+        reset_at = faults.position_reset_at_s
+        if reset_at is not None and self.time_s < reset_at <= self.time_s + dt_s:
+            self.position_reset = np.asarray(faults.position_reset_ned_m, np.float64)
+
+    def estimator_velocity_error(self) -> Vec:
+        """What the estimate adds to the true velocity (the vehicle flies setpoint minus this)."""
+        bias = self.sim.faults.velocity_bias_ned_mps
+        out: Vec = self.velocity_bias + np.array([bias[0], bias[1], 0.0])
+        return out
 
     def step(self, dt_s: float, velocity_sp: Vec, yaw_sp_rad: float) -> None:
         q = self.quad.state
         self.robot.step(dt_s)
         self._estimator_error(dt_s)
         # the autopilot's velocity loop closes on its estimate: truly it flies setpoint - bias
-        velocity_sp = velocity_sp - self.velocity_bias
+        velocity_sp = velocity_sp - self.estimator_velocity_error()
         wind = self.wind(dt_s)
         self.battery = max(0.0, self.battery - self.sim.faults.battery_drain_per_s * dt_s)
         if q.on_ground:
@@ -158,9 +169,11 @@ class World:
             q.position_ned_m
             + self.drift
             + self.position_error
+            + self.position_reset
             + t.position_noise_m * self.rng.standard_normal(3)
         )
-        vel = q.velocity_ned_mps + self.velocity_bias + t.velocity_noise_mps * self.rng.standard_normal(3)
+        vel = q.velocity_ned_mps + self.estimator_velocity_error()
+        vel = vel + t.velocity_noise_mps * self.rng.standard_normal(3)
         roll, pitch = q.tilt()
         noise = np.radians(t.attitude_noise_deg) * self.rng.standard_normal(3)
         return Telemetry(

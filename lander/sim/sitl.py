@@ -19,6 +19,7 @@ import signal
 import socket
 import subprocess
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -72,6 +73,23 @@ def _tcp_free(port: int) -> bool:
     return True
 
 
+def _free_px4_instance() -> int:
+    """PX4 refuses a second server on one instance (a lock per instance in /tmp); instance N also
+    shifts its fixed payload/gimbal ports and makes its MAV_SYS_ID N+1."""
+    import fcntl
+
+    for instance in range(1 + os.getpid() % 20, 60):
+        lock = Path(f"/tmp/px4_lock-{instance}")
+        try:
+            with lock.open("a") as f:
+                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                fcntl.flock(f, fcntl.LOCK_UN)
+            return instance
+        except OSError:
+            continue
+    raise SitlError("no free PX4 SITL instance (its /tmp/px4_lock-N are all held)")
+
+
 def _px4_bin(install: SitlInstall, into: Path) -> Path:
     """A private bin/ whose module commands are real links to px4 (see the module docstring)."""
     src = install.root / "bin"
@@ -104,6 +122,7 @@ class SitlAutopilot:
         self.log_path = root / "autopilot.log"
         self._proc: subprocess.Popen[bytes] | None = None
         self.url = ""
+        self.gcs_url = ""  # a second MAVLink link, as a ground station has (pymavlink form)
 
     @property
     def kind(self) -> AutopilotKind:
@@ -118,6 +137,7 @@ class SitlAutopilot:
         env = dict(os.environ)
         if self.kind == "px4":
             api_remote = free_port()
+            gcs_remote = free_port()
             env.update(
                 PX4_SIM_MODEL="sihsim_quadx",
                 PX4_SIMULATOR="sihsim",
@@ -125,10 +145,11 @@ class SitlAutopilot:
                 PX4_API_REMOTE_PORT=str(api_remote),
                 PX4_API_LOCAL_PORT=str(free_port()),
                 PX4_GCS_LOCAL_PORT=str(free_port()),
-                PX4_GCS_REMOTE_PORT=str(free_port()),
+                PX4_GCS_REMOTE_PORT=str(gcs_remote),
             )
             env.update({f"PX4_PARAM_{k}": str(v) for k, v in self.params.items()})
             binary = _px4_bin(self.install, self.root / "bin")
+            self.instance = self.instance or _free_px4_instance()
             argv = [
                 str(binary),
                 "-d",
@@ -139,6 +160,7 @@ class SitlAutopilot:
                 str(self.install.root / "etc"),
             ]
             self.url = f"udpin://127.0.0.1:{api_remote}"
+            self.gcs_url = f"udpin:127.0.0.1:{gcs_remote}"
         else:
             instance = self.instance or self._free_ardupilot_instance()
             self.instance = instance
@@ -152,6 +174,7 @@ class SitlAutopilot:
             if files:
                 argv += ["--defaults", ",".join(files)]
             self.url = f"tcpout://127.0.0.1:{5760 + 10 * instance}"
+            self.gcs_url = f"tcp:127.0.0.1:{5762 + 10 * instance}"  # SERIAL1
         log = self.log_path.open("wb")
         self._proc = subprocess.Popen(
             argv,
@@ -203,6 +226,12 @@ class SitlAutopilot:
                 os.killpg(proc.pid, signal.SIGKILL)
             proc.wait(5.0)
 
+    def kill(self) -> None:
+        """SIGKILL, as a crash would: no goodbye on the link."""
+        if self._proc is not None and self._proc.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(self._proc.pid, signal.SIGKILL)
+
     def alive(self) -> bool:
         return self._proc is not None and self._proc.poll() is None
 
@@ -244,16 +273,19 @@ def fly(
     mission_path: Path,
     out_dir: Path,
     overrides: dict[str, object] | None = None,
-    lander: list[str] | None = None,
+    during: Callable[[SitlAutopilot, Path], None] | None = None,
     timeout_s: float = 400.0,
 ) -> dict[str, object]:
     """One whole `lander fly` against a fresh boot: its JSON summary, with its exit code.
 
     ``overrides`` are dotted mission keys (``sim.ugv.speed_mps``); the connection url is the
-    boot's.  The autopilot's log, lander's log and the flight's MCAP stay in ``out_dir``.
+    boot's.  ``during(autopilot, lander_log)`` runs in a thread beside the flight (a pilot's
+    takeover, killing the autopilot).  The autopilot's log, lander's log and the flight's MCAP stay
+    in ``out_dir``.
     """
     import json
     import sys
+    import threading
 
     import yaml
 
@@ -268,20 +300,36 @@ def fly(
         mission = _merge(base, {**(overrides or {}), "connection.url": autopilot.url})
         mission_file = out_dir / "mission.yaml"
         mission_file.write_text(yaml.safe_dump(mission, sort_keys=False))
-        argv = [*(lander or [sys.executable, "-m", "lander"]), "fly", "--config", str(mission_file)]
+        argv = [sys.executable, "-m", "lander", "fly", "--config", str(mission_file)]
         argv += ["--record", str(out_dir / "flight.mcap"), "--json", "--json-logs"]
-        with (out_dir / "lander.log").open("wb") as err:
+        log_path = out_dir / "lander.log"
+        with log_path.open("wb") as err:
+            proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=err, stdin=subprocess.DEVNULL)
+            helper = None
+            if during is not None:
+                helper = threading.Thread(target=during, args=(autopilot, log_path), daemon=True)
+                helper.start()
             try:
-                done = subprocess.run(
-                    argv, stdout=subprocess.PIPE, stderr=err, stdin=subprocess.DEVNULL, timeout=timeout_s
-                )
+                stdout, _ = proc.communicate(timeout=timeout_s)
             except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.communicate()
                 return {"outcome": "harness_timeout", "exit_code": None, "autopilot": install.kind}
-        lines = [ln for ln in done.stdout.decode(errors="replace").splitlines() if ln.startswith("{")]
+        lines = [ln for ln in stdout.decode(errors="replace").splitlines() if ln.startswith("{")]
         summary: dict[str, object] = json.loads(lines[-1]) if lines else {"outcome": "no_summary"}
-        summary["exit_code"] = done.returncode
+        summary["exit_code"] = proc.returncode
         summary["autopilot"] = install.kind
         summary["autopilot_alive"] = autopilot.alive()
         return summary
     finally:
         autopilot.stop()
+
+
+def wait_for_log(log_path: Path, text: str, timeout_s: float) -> bool:
+    """Until ``text`` appears in a log being written (for a ``during`` hook); False on timeout."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if log_path.exists() and text in log_path.read_text(errors="replace"):
+            return True
+        time.sleep(0.1)
+    return False

@@ -105,9 +105,11 @@ class MavsdkVehicle:
         self.setpoints_sent = 0
         self.profile: AutopilotProfile = PX4
         self.system_id = 1
-        # the truth's origin, latched from its first sample (on the ground, before arming) and never
-        # moved: PX4 re-sends HOME_POSITION every ~2 s with a drifting altitude
+        # the truth's frame: latched at its first sample (geodetic origin, and where the estimate put
+        # the vehicle then) and never moved: PX4 re-sends HOME_POSITION every ~2 s with a drifting
+        # altitude, which is why it is not the reference
         self._truth_origin: tuple[float, float, float] | None = None
+        self._truth_offset_ned = (0.0, 0.0, 0.0)
         self._truth: VehicleTruth | None = None
         self._direct: MavlinkDirectAsync | None = None
         self._truth_requested = False
@@ -266,8 +268,18 @@ class MavsdkVehicle:
             return
         if self._truth_origin is None:
             self._truth_origin = (sample.lat_deg, sample.lon_deg, sample.alt_m)
-            log.info("simulator truth: origin latched", lat_deg=sample.lat_deg, lon_deg=sample.lon_deg)
-        ned = geodetic_to_ned(sample.lat_deg, sample.lon_deg, sample.alt_m, self._truth_origin)
+            if self._position is not None:
+                self._truth_offset_ned = self._position
+            log.info(
+                "simulator truth: frame latched",
+                lat_deg=sample.lat_deg,
+                lon_deg=sample.lon_deg,
+                alt_m=sample.alt_m,
+                estimate_ned_m=self._truth_offset_ned,
+            )
+        n, e, d = geodetic_to_ned(sample.lat_deg, sample.lon_deg, sample.alt_m, self._truth_origin)
+        o = self._truth_offset_ned
+        ned = (n + o[0], e + o[1], d + o[2])
         try:
             rot = rot_from_quaternion(*sample.quaternion_wxyz)
         except ValueError:

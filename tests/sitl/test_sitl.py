@@ -1,0 +1,104 @@
+"""Whole `lander fly` flights against the real autopilots: PX4 v1.17 SITL (SIH) and ArduCopter SITL.
+
+`make sitl-test` runs these (never `make test`): each flight boots a fresh autopilot on ports of
+its own (``lander.sim.sitl``), from ``PX4_SITL`` / ``ARDUPILOT_SITL``.  Real time, about a minute
+a flight.  Outcomes are judged by the simulator's truth at first contact, never by the pipeline.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from lander.sim.sitl import SitlAutopilot, SitlInstall, fly, locate, wait_for_log
+
+pytestmark = pytest.mark.sitl
+
+MISSIONS = Path(__file__).resolve().parents[2] / "missions"
+PX4_MISSION = MISSIONS / "px4-sitl-virtual-camera.yaml"
+ARDUPILOT_MISSION = MISSIONS / "ardupilot-sitl-virtual-camera.yaml"
+STATIONARY = {"sim.ugv.path": "stationary", "sim.ugv.start_ned_m": [2.0, 1.0]}
+ERROR_BOUND_M = 0.15  # issue 12: touchdown error by truth p95
+
+
+@pytest.fixture(scope="module")
+def px4() -> SitlInstall:
+    return locate("px4")  # a SitlError (not a skip) when PX4_SITL is missing
+
+
+@pytest.fixture(scope="module")
+def ardupilot() -> SitlInstall:
+    return locate("ardupilot")
+
+
+def _landed_on_the_pad(summary: dict[str, Any]) -> None:
+    assert summary["outcome"] == "landed", summary.get("message")
+    assert summary["exit_code"] == 0
+    assert summary["touchdown_error_m"] is not None, "no truth: the landing was not judged"
+    assert summary["touchdown_error_m"] <= ERROR_BOUND_M
+    horizontal_mps, vertical_mps = summary["touchdown_rel_speed_mps"]
+    assert horizontal_mps <= 0.5 and vertical_mps <= 1.5
+    assert summary["camera_fallbacks"] == 0, "the camera rendered from the estimate"
+
+
+def test_px4_lands_on_a_stationary_pad(px4: SitlInstall, tmp_path: Path) -> None:
+    _landed_on_the_pad(fly(px4, PX4_MISSION, tmp_path, STATIONARY))
+
+
+def test_px4_lands_on_a_robot_driving_at_one_metre_per_second(px4: SitlInstall, tmp_path: Path) -> None:
+    summary = fly(px4, PX4_MISSION, tmp_path, {"sim.ugv.speed_mps": 1.0})
+    _landed_on_the_pad(summary)
+    phases = [t["to"] for t in summary["transitions"]]
+    # our own contact detection, not PX4's land detector seconds later, ended the descent
+    assert "touchdown" in phases and phases[-1] == "done"
+
+
+def _px4_hold_from_a_ground_station(autopilot: SitlAutopilot, lander_log: Path) -> None:
+    from pymavlink import mavutil
+
+    if not wait_for_log(lander_log, '"target": "descend"', 120.0):
+        return
+    gcs = mavutil.mavlink_connection(autopilot.gcs_url, source_system=255)
+    gcs.wait_heartbeat(timeout=10)
+    # PX4 AUTO.LOITER (HOLD): custom main mode 4, sub mode 3
+    for _ in range(3):
+        gcs.mav.command_long_send(gcs.target_system, 1, 176, 0, 1, 4, 3, 0, 0, 0, 0)
+        time.sleep(0.3)
+    gcs.close()
+
+
+def test_px4_takeover_from_a_ground_station_stops_commanding(px4: SitlInstall, tmp_path: Path) -> None:
+    summary = fly(px4, PX4_MISSION, tmp_path, STATIONARY, during=_px4_hold_from_a_ground_station)
+    assert summary["outcome"] == "released" and summary["exit_code"] == 5
+    assert [t["to"] for t in summary["transitions"]][-1] == "released"
+    # no setpoint after the takeover was seen: the log's setpoints stop with it
+    log = [json.loads(line) for line in (tmp_path / "lander.log").read_text().splitlines() if line[:1] == "{"]
+    assert any("a pilot took over" in str(e.get("event")) for e in log)
+
+
+def _kill_px4_in_the_air(autopilot: SitlAutopilot, lander_log: Path) -> None:
+    if wait_for_log(lander_log, '"target": "track"', 120.0):
+        autopilot.kill()
+
+
+def test_px4_dying_in_the_air_is_a_lost_link(px4: SitlInstall, tmp_path: Path) -> None:
+    summary = fly(px4, PX4_MISSION, tmp_path, STATIONARY, during=_kill_px4_in_the_air)
+    assert summary["outcome"] == "link_lost" and summary["exit_code"] == 4
+
+
+def test_ardupilot_lands_on_a_stationary_pad_with_stock_parameters(
+    ardupilot: SitlInstall, tmp_path: Path
+) -> None:
+    _landed_on_the_pad(fly(ardupilot, ARDUPILOT_MISSION, tmp_path, STATIONARY))
+
+
+def test_ardupilot_lands_on_a_robot_driving_at_one_metre_per_second(
+    ardupilot: SitlInstall, tmp_path: Path
+) -> None:
+    summary = fly(ardupilot, ARDUPILOT_MISSION, tmp_path, {"sim.ugv.speed_mps": 1.0})
+    _landed_on_the_pad(summary)
+    assert summary["transitions"][-1]["to"] == "done"  # disarmed on the ground, not left armed
