@@ -513,6 +513,11 @@ class ConnectionConfig(_Model):
     telemetry_rate_hz: Annotated[float, Field(gt=0.0, le=200.0)] = Field(
         50.0, description="requested rate of position and attitude (ArduPilot streams nothing unasked)"
     )
+    system_id: Annotated[int, Field(ge=1, le=255)] | None = Field(
+        None,
+        description="fly only the autopilot with this MAVLink system id (default: the first autopilot "
+        "heard); on a udpin:// link every other source is ignored with a warning",
+    )
 
     @field_validator("url")
     @classmethod

@@ -298,3 +298,70 @@ def test_a_simulated_camera_without_a_simulation_is_refused_before_connecting() 
     assert summary.outcome == "camera_error"
     assert summary.exit_code == ExitCode.CAMERA
     assert "no `sim:` section" in summary.message
+
+
+def test_a_second_source_with_the_same_system_id_is_ignored_and_the_flight_lands(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    """Another autopilot on the vehicle's port, as system 1 too, in another mode and another place:
+    the link guard binds to the first autopilot heard and drops the other with a warning."""
+    import socket
+    import threading
+
+    from pymavlink.dialects.v20 import common as mavlink
+
+    from lander.sim.mavlink_vehicle import FakeVehicle
+
+    base = _mission("sim-stationary.yaml")
+    assert base.sim is not None
+    port = free_udp_port()
+    mission = base.model_copy(
+        update={
+            "sim": base.sim.model_copy(update={"vehicle": "external"}),
+            "connection": base.connection.model_copy(update={"url": f"udpin://127.0.0.1:{port}"}),
+        }
+    )
+    stop = threading.Event()
+
+    def intruder() -> None:
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+        posctl = (3 << 16) | 1  # PX4 POSCTL: what a takeover looks like
+        while not stop.wait(0.1):
+            for msg in (
+                mav.heartbeat_encode(mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_PX4, 129, posctl, 4),
+                mav.local_position_ned_encode(0, 30.0, -30.0, -1.0, 0.0, 0.0, 0.0),
+            ):
+                sock.sendto(msg.pack(mav), ("127.0.0.1", port))
+        sock.close()
+
+    async def go() -> tuple[FlightSummary, Flight]:
+        autopilot = FakeVehicle(base, ("127.0.0.1", port))
+        await autopilot.start()
+        runner = asyncio.create_task(autopilot.run())
+        flight = Flight(mission)
+
+        async def join_once_bound() -> None:
+            while True:  # the guard binds to the first autopilot heard: the intruder joins once it has
+                vehicle = flight.vehicle
+                if vehicle is not None and vehicle.link_guard is not None and vehicle.link_guard.peer:
+                    break
+                await asyncio.sleep(0.05)
+            threading.Thread(target=intruder, daemon=True).start()
+
+        joiner = asyncio.create_task(join_once_bound())
+        try:
+            return await asyncio.wait_for(flight.run(), _FLIGHT_TIMEOUT_S), flight
+        finally:
+            joiner.cancel()
+            stop.set()
+            autopilot.close()
+            await runner
+
+    summary, flight = asyncio.run(go())
+    assert summary.outcome == "landed", summary.lines()
+    assert "released" not in _phases(summary)
+    assert flight.vehicle is not None
+    guard = flight.vehicle.link_guard
+    assert guard is not None and guard.stats.dropped > 0 and len(guard.stats.foreign) == 1
+    assert summary.touchdown_error_m is not None and summary.touchdown_error_m <= 0.10

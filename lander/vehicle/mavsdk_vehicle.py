@@ -33,6 +33,7 @@ from lander.control.safety import bounded_setpoint
 from lander.frames import Attitude, attitude_at, geodetic_to_ned, rot_from_quaternion
 from lander.telemetry import FlightMode, LandedState, Setpoint, Telemetry
 from lander.vehicle.base import VehicleError, VehicleFailure, VehicleTruth
+from lander.vehicle.link_guard import LinkGuard
 from lander.vehicle.profiles import PX4, AutopilotProfile, profile_for
 
 log = structlog.get_logger("lander.vehicle")
@@ -113,6 +114,7 @@ class MavsdkVehicle:
         self._truth: VehicleTruth | None = None
         self._direct: MavlinkDirectAsync | None = None
         self._truth_requested = False
+        self.link_guard: LinkGuard | None = None  # on a udpin:// link: one vehicle, one system
         self._attitudes: deque[tuple[float, Attitude]] = deque(maxlen=200)
 
     # ------------------------------------------------------------------ connection
@@ -121,15 +123,31 @@ class MavsdkVehicle:
         config = Configuration.create_with_component_type(ComponentType.COMPANION_COMPUTER)
         self._mavsdk = Mavsdk(config)
         url = self._connection.url
+        mavsdk_url = url
+        if url.startswith("udpin://"):
+            host, _, port = url.removeprefix("udpin://").rpartition(":")
+            self.link_guard = LinkGuard(host or "0.0.0.0", int(port), self._connection.system_id)
+            try:
+                mavsdk_url = await self.link_guard.start()
+            except (OSError, ValueError) as exc:
+                raise VehicleError(VehicleFailure.CONNECT, f"cannot open {url}: {exc}") from exc
         try:
-            await self._mavsdk.add_any_connection(url)
+            await self._mavsdk.add_any_connection(mavsdk_url)
         except MavsdkConnectionError as exc:
             raise VehicleError(VehicleFailure.CONNECT, f"cannot open {url}: {exc}") from exc
         system = await self._mavsdk.first_autopilot(timeout_s=timeout_s)
+        wanted = self._connection.system_id
+        deadline = self._clock.now_s() + timeout_s
+        while system is not None and wanted is not None and await system.get_system_id() != wanted:
+            if self._clock.now_s() > deadline:
+                system = None
+                break
+            await asyncio.sleep(0.2)  # another autopilot answered first: wait for ours
+            matches = [x for x in await self._mavsdk.get_systems() if await x.get_system_id() == wanted]
+            system = matches[0] if matches else system
         if system is None:
-            raise VehicleError(
-                VehicleFailure.CONNECT, f"no autopilot answered on {url} within {timeout_s:.0f} s"
-            )
+            which = "no autopilot" if wanted is None else f"no autopilot with system id {wanted}"
+            raise VehicleError(VehicleFailure.CONNECT, f"{which} answered on {url} within {timeout_s:.0f} s")
         self._system = system
         self._action = ActionAsync(system)
         self._offboard = OffboardAsync(system)
@@ -202,6 +220,8 @@ class MavsdkVehicle:
         if self._mavsdk is not None:
             self._mavsdk.destroy()
             self._mavsdk = None
+        if self.link_guard is not None:
+            self.link_guard.close()  # kept: its statistics say what was dropped
 
     # ------------------------------------------------------------------ telemetry
     async def run_telemetry(self) -> None:
