@@ -466,6 +466,11 @@ class SimAutopilotConfig(_Model):
     offboard_loss_timeout_s: PositiveFloat = Field(0.5, description="no setpoint this long: leave offboard")
     failsafe_hold_s: NonNegFloat = Field(3.0, description="after offboard loss: hold this long, then land")
     disarm_after_land_s: NonNegFloat = Field(2.0, description="PX4 COM_DISARM_LAND")
+    land_detect_delay_s: NonNegFloat = Field(
+        3.75,
+        description="first contact to the land detector's 'landed' (PX4 v1.17 SITL: p50 3.75 s, "
+        "1.1-14 s over 33 flights; ArduPilot SITL 1.4 s); disarming is refused until then",
+    )
     hold_kp_per_s: PositiveFloat = 1.0
     max_speed_mps: PositiveFloat = Field(12.0, description="PX4 MPC_XY_VEL_MAX")
     api_port: Annotated[int, Field(ge=1, le=65535)] = Field(

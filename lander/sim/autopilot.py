@@ -118,7 +118,8 @@ class FakePx4:
 
     @property
     def on_ground(self) -> bool:
-        return self.world.quad.state.on_ground
+        """What the land detector says (seconds after contact), not the contact itself."""
+        return self.world.land_detected()
 
     @property
     def estimator_ready(self) -> bool:
@@ -157,8 +158,8 @@ class FakePx4:
             self.landed_since_s = self.time_s if q.on_ground else None
             self._log("armed")
             return Result.ACCEPTED
-        if not q.on_ground and not force:
-            self._log("disarm denied: in air")
+        if not self.on_ground and not force:
+            self._log("disarm denied: not landed")
             return Result.DENIED
         q.armed = False
         self._log("disarmed")
@@ -260,7 +261,7 @@ class FakePx4:
 
     def _land_detector(self) -> None:
         q = self.world.quad.state
-        if q.on_ground and q.armed:
+        if self.on_ground and q.armed:
             if self.landed_since_s is None:
                 self.landed_since_s = self.time_s
                 self._log("landed")
@@ -272,7 +273,7 @@ class FakePx4:
                 self._log("auto-disarmed after landing")
                 if self.mode is Px4Mode.LAND:
                     self._set_mode(Px4Mode.READY, "landed")
-        elif not q.on_ground:
+        elif not self.on_ground:
             self.landed_since_s = None
 
     def _faults(self) -> None:

@@ -31,7 +31,6 @@ from lander.telemetry import Command, FlightMode, LandedState, Telemetry
 Vec = NDArray[np.float64]
 
 _MIN_TICK_RATE_HZ = 20.0
-_AUTOPILOT_LAND_MPS = 0.7
 
 
 @dataclass
@@ -88,6 +87,7 @@ class World:
         self.flight_mode = FlightMode.OFFBOARD
         self.touchdown: Touchdown | None = None
         self.time_s = 0.0
+        self.on_ground_since_s: float | None = 0.0 if on_ground else None
 
     def wind(self, dt_s: float) -> Vec:
         w = self.sim.wind
@@ -143,6 +143,7 @@ class World:
                     q.velocity_ned_mps = np.zeros(3)
                 self.time_s += dt_s
                 return
+        self.on_ground_since_s = None
         self.quad.step(dt_s, velocity_sp, yaw_sp_rad, wind)
         surface_d, on_roof = self._surface_d_m(q.position_ned_m)
         feet_d = q.position_ned_m[2] + self.sim.uav.leg_height_m
@@ -157,6 +158,14 @@ class World:
         q.position_ned_m[2] = surface_d - self.sim.uav.leg_height_m
         q.on_ground = True
         q.accel_ned_mps2 = np.zeros(3)
+        if self.on_ground_since_s is None:
+            self.on_ground_since_s = self.time_s
+
+    def land_detected(self) -> bool:
+        """The autopilot's land detector: on the ground, for its delay (the one model of it, for
+        the lockstep runner and the fake autopilot alike)."""
+        since = self.on_ground_since_s
+        return since is not None and self.time_s - since >= self.sim.autopilot.land_detect_delay_s
 
     def telemetry(self, dt_since_last_s: float) -> Telemetry:
         t = self.sim.telemetry
@@ -182,7 +191,7 @@ class World:
             velocity_ned_mps=(float(vel[0]), float(vel[1]), float(vel[2])),
             attitude=Attitude(roll + noise[0], pitch + noise[1], q.yaw_rad + noise[2]),
             armed=q.armed,
-            landed_state=LandedState.ON_GROUND if q.on_ground else LandedState.IN_AIR,
+            landed_state=LandedState.ON_GROUND if self.land_detected() else LandedState.IN_AIR,
             flight_mode=self.flight_mode,
             battery_fraction=self.battery,
         )
@@ -314,12 +323,12 @@ def run_landing(
             if out.phase is Phase.RELEASED:
                 released = True
         # the autopilot's side of discrete commands
-        if command is Command.DISARM and world.quad.state.on_ground:
+        if command is Command.DISARM and world.land_detected():
             world.quad.state.armed = False
         elif command is Command.LAND:
             world.flight_mode = FlightMode.LAND
-            velocity_sp = np.array([0.0, 0.0, _AUTOPILOT_LAND_MPS])
-            if world.quad.state.on_ground:
+            velocity_sp = np.array([0.0, 0.0, world.sim.autopilot.land_speed_mps])
+            if world.land_detected():
                 world.quad.state.armed = False
         elif command in (Command.HOLD, Command.RELEASE):
             velocity_sp = np.zeros(3)
