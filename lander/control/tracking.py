@@ -21,7 +21,7 @@ from dataclasses import dataclass
 class TrackingConfig:
     response_s: float = 0.4  # compare against the setpoint sent this long ago (the inner loop's lag)
     time_constant_s: float = 1.5  # low-pass of the shortfall
-    limit_mps: float = 0.8  # made up for at most this much
+    limit_mps: float = 2.0  # made up for at most this much (the shortfall grows with speed)
     steady_within_mps: float = 0.35  # learn only while the setpoint changed less than this since
 
 
