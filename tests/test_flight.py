@@ -56,6 +56,21 @@ async def _fly(flight: Flight, when: Phase | None = None, hook: Hook | None = No
             watcher.cancel()
 
 
+def _external(name: str) -> tuple[MissionConfig, MissionConfig, int]:
+    """A mission for our fake run standalone on a port of its own (as PX4 SITL is flown): the
+    fake's mission, lander's (``sim.vehicle: external`` at that port), and the port."""
+    base = _mission(name)
+    assert base.sim is not None
+    port = free_udp_port()
+    mission = base.model_copy(
+        update={
+            "sim": base.sim.model_copy(update={"vehicle": "external"}),
+            "connection": base.connection.model_copy(update={"url": f"udpin://127.0.0.1:{port}"}),
+        }
+    )
+    return base, mission, port
+
+
 def _phases(summary: FlightSummary) -> list[str]:
     return [t["to"] for t in summary.transitions]
 
@@ -211,15 +226,7 @@ def test_virtual_camera_against_an_external_autopilot_uses_its_truth() -> None:
     """`sim.vehicle: external` (how PX4 SITL is flown): our fake runs standalone, as PX4 would."""
     from lander.sim.mavlink_vehicle import FakeVehicle
 
-    base = _mission("sim-stationary.yaml")
-    assert base.sim is not None
-    port = free_udp_port()
-    mission = base.model_copy(
-        update={
-            "sim": base.sim.model_copy(update={"vehicle": "external"}),
-            "connection": base.connection.model_copy(update={"url": f"udpin://127.0.0.1:{port}"}),
-        }
-    )
+    base, mission, port = _external("sim-stationary.yaml")
 
     async def go() -> tuple[FlightSummary, Flight]:
         autopilot = FakeVehicle(base, ("127.0.0.1", port))
@@ -312,15 +319,7 @@ def test_a_second_source_with_the_same_system_id_is_ignored_and_the_flight_lands
 
     from lander.sim.mavlink_vehicle import FakeVehicle
 
-    base = _mission("sim-stationary.yaml")
-    assert base.sim is not None
-    port = free_udp_port()
-    mission = base.model_copy(
-        update={
-            "sim": base.sim.model_copy(update={"vehicle": "external"}),
-            "connection": base.connection.model_copy(update={"url": f"udpin://127.0.0.1:{port}"}),
-        }
-    )
+    base, mission, port = _external("sim-stationary.yaml")
     stop = threading.Event()
 
     def intruder() -> None:
@@ -365,3 +364,19 @@ def test_a_second_source_with_the_same_system_id_is_ignored_and_the_flight_lands
     guard = flight.vehicle.link_guard
     assert guard is not None and guard.stats.dropped > 0 and len(guard.stats.foreign) == 1
     assert summary.touchdown_error_m is not None and summary.touchdown_error_m <= 0.10
+
+
+def test_a_vehicle_that_never_disarms_fails_the_run_and_says_so(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The autopilot's land detector never agrees (as ArduPilot's, tilted on the ground): lander
+    keeps asking, hands over to the autopilot's land after fsm.disarm_timeout_s, and a vehicle
+    still armed after that is a failed run, never a landing."""
+    monkeypatch.setattr(lander.app, "_LANDING_WAIT_S", 4.0)
+    base = _mission("sim-stationary.yaml", disarm_timeout_s=2.0)
+    assert base.sim is not None
+    autopilot = base.sim.autopilot.model_copy(update={"land_detect_delay_s": 1e4})
+    mission = base.model_copy(update={"sim": base.sim.model_copy(update={"autopilot": autopilot})})
+    summary = asyncio.run(_fly(Flight(mission)))
+    assert summary.outcome == "left_armed", summary.lines()
+    assert summary.exit_code == ExitCode.NOT_LANDED
+    assert any(t["event"] == "disarm_timeout" for t in summary.transitions)
+    assert summary.touchdown_error_m is not None  # it did touch down: only the disarm failed
