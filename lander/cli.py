@@ -114,6 +114,12 @@ def cmd_sim(args: argparse.Namespace) -> int:
     if args.seeds < 1:
         _err("--seeds must be at least 1")
         return EXIT_BAD_INPUT
+    if mission.sim.faults.link_drop_at_s is not None:
+        _err(
+            f"{args.config}: sim.faults.link_drop_at_s needs a MAVLink link; the lockstep simulator "
+            "has none: fly it with `lander fly`"
+        )
+        return EXIT_BAD_INPUT
     seeds = list(range(mission.sim.seed, mission.sim.seed + args.seeds))
     tty = sys.stderr.isatty() and not args.json
 

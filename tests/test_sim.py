@@ -188,3 +188,27 @@ def test_a_position_reset_mid_descent_still_lands_on_the_pad() -> None:
     assert any(x == 1.0 for x in seen), "the reset did not happen mid-descent"
     assert result.outcome == "landed"
     assert result.touchdown_error_m is not None and result.touchdown_error_m <= 0.10
+
+
+def test_a_pilot_takeover_in_lockstep_releases_control() -> None:
+    """The lockstep simulator reads the same fault schedule as the fake autopilot."""
+    base = load_mission(ROOT / "missions/thesis_moving_1mps.yaml")
+    result = run_landing(_with_faults(base, pilot_takeover_at_s=3.0), seed=1)
+    assert result.final_phase is Phase.RELEASED
+    assert result.outcome == "aborted"
+    released = next(t for t in result.transitions if t.target is Phase.RELEASED)
+    assert 3.0 <= released.time_s <= 3.2
+
+
+def test_a_link_drop_is_refused_by_the_lockstep_simulator(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    text = (
+        (ROOT / "missions/sim-stationary.yaml")
+        .read_text()
+        .replace("sim:\n", "sim:\n  faults:\n    link_drop_at_s: 5.0\n", 1)
+    )
+    path = tmp_path / "drop.yaml"
+    path.write_text(text.replace("pad: pads/", f"pad: {ROOT}/missions/pads/"))
+    assert main(["sim", "--config", str(path), "--seeds", "1"]) == 2
+    assert "needs a MAVLink link" in capsys.readouterr().err

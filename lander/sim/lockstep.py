@@ -249,6 +249,12 @@ def run_landing(
     if mission.sim is None:
         raise ValueError("the mission has no `sim:` section")
     sim = mission.sim
+    if sim.faults.link_drop_at_s is not None:
+        # no wire here to go silent: say so rather than fly as if it had
+        raise ValueError(
+            "sim.faults.link_drop_at_s needs a MAVLink link: fly it with `lander fly` (the fake "
+            "autopilot), not in the lockstep simulator"
+        )
     seed = sim.seed if seed is None else seed
     perception = Perception(mission)
     tracker = TrackingPerception(perception)
@@ -278,6 +284,8 @@ def run_landing(
 
     for _ in range(steps):
         t = world.time_s
+        if faults.pilot_takeover_at_s is not None and t >= faults.pilot_takeover_at_s > t - dt:
+            world.flight_mode = FlightMode.POSCTL  # a pilot flips the mode switch: lander must let go
         if t >= next_telemetry_s - 1e-9:
             telemetry = world.telemetry(t - last_telemetry_s)
             last_telemetry_s = t
