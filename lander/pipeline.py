@@ -124,13 +124,12 @@ class LandingPipeline:
         if pos_ok:
             nav = self.dead_reckoning.update(tel.time_s, pos, vel)
             self.history.add(tel.time_s, nav)
+            self.controller.observe(t, dt, vel)
             if self.home_ned_m is None:
                 self.home_ned_m = pos.copy()
         if self.yaw_sp_deg is None and math.isfinite(tel.attitude.yaw_rad):
             self.yaw_sp_deg = math.degrees(tel.attitude.yaw_rad)
 
-        if pos_ok:
-            self.controller.observe(t, dt, vel)
         update = self._ingest(inputs.frame)
         est = self.filter.estimate(t)
         height = err_h = miss = None
