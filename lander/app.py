@@ -516,12 +516,16 @@ class Flight:
         assert vehicle is not None
         if vehicle.released or command is Command.RELEASE:
             return None
-        if command is Command.DISARM:
+        if command in (Command.DISARM, Command.FORCE_DISARM):
             now = self.clock.now_s()
             if self._disarm_requested_s is None or now - self._disarm_requested_s > 1.0:
                 self._disarm_requested_s = now
                 try:
-                    await vehicle.disarm()
+                    if command is Command.FORCE_DISARM:
+                        log.warning("disarm refused for too long on the pad: forcing the disarm")
+                        await vehicle.force_disarm()
+                    else:
+                        await vehicle.disarm()
                     self._in_control = False
                 except VehicleError as exc:
                     log.warning("disarm refused; retrying", error=exc.message)

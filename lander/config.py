@@ -347,6 +347,12 @@ class FsmConfig(_Model):
     search_timeout_s: PositiveFloat = 60.0
     fresh_fix_max_age_s: PositiveFloat = Field(0.25, description="descend only on a detection this recent")
     disarm_delay_s: NonNegFloat = 0.5
+    force_disarm_after_s: PositiveFloat | None = Field(
+        3.0,
+        description="on the pad, normal disarms refused this long while the vehicle presses down yet "
+        "does not move vertically: force the disarm (ArduPilot's land detector can stay blocked after "
+        "a landing on a moving pad); null never forces",
+    )
     disarm_timeout_s: PositiveFloat = Field(
         15.0, description="after touchdown, hand over to the autopilot's land if it has not disarmed by then"
     )

@@ -37,6 +37,7 @@ Vec = NDArray[np.float64]
 _MISALIGN_HYSTERESIS = 1.6
 _GO_AROUND_AFTER_S = 1.5
 _TOUCHDOWN_PUSH_MPS = 0.3
+_SUPPORTED_MAX_VERTICAL_MPS = 0.15
 
 
 @dataclass(frozen=True, slots=True)
@@ -319,6 +320,11 @@ class LandingPipeline:
             # tilts it, and a tilted ArduPilot never detects its landing); press down gently.
             v = ctrl.emit((float(vel[0]), float(vel[1]), _TOUCHDOWN_PUSH_MPS), dt, slew=False)
             command = Command.DISARM if phase is Phase.DISARM else Command.NONE
+            force_after = m.fsm.force_disarm_after_s
+            supported = abs(float(vel[2])) <= _SUPPORTED_MAX_VERTICAL_MPS  # pressing down, not sinking
+            waited = force_after is not None and self.fsm.time_in_phase_s(t) >= force_after
+            if phase is Phase.DISARM and supported and waited:
+                command = Command.FORCE_DISARM
             return Setpoint(v, yaw), command, None
         if phase is Phase.TAKEOFF:
             home = self.home_ned_m if self.home_ned_m is not None else pos

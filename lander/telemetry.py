@@ -49,6 +49,9 @@ class Command(StrEnum):
 
     NONE = "none"
     DISARM = "disarm"
+    # disarm whatever the autopilot's land detector says: only on the ground, pressing down and
+    # not moving vertically, after normal disarms were refused for fsm.force_disarm_after_s
+    FORCE_DISARM = "force_disarm"
     LAND = "land"  # hand over to the autopilot's own landing
     HOLD = "hold"  # leave offboard and hover
     RELEASE = "release"  # stop commanding at once: a pilot took over

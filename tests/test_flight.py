@@ -371,7 +371,7 @@ def test_a_vehicle_that_never_disarms_fails_the_run_and_says_so(monkeypatch: pyt
     keeps asking, hands over to the autopilot's land after fsm.disarm_timeout_s, and a vehicle
     still armed after that is a failed run, never a landing."""
     monkeypatch.setattr(lander.app, "_LANDING_WAIT_S", 4.0)
-    base = _mission("sim-stationary.yaml", disarm_timeout_s=2.0)
+    base = _mission("sim-stationary.yaml", disarm_timeout_s=2.0, force_disarm_after_s=None)
     assert base.sim is not None
     autopilot = base.sim.autopilot.model_copy(update={"land_detect_delay_s": 1e4})
     mission = base.model_copy(update={"sim": base.sim.model_copy(update={"autopilot": autopilot})})
@@ -380,3 +380,20 @@ def test_a_vehicle_that_never_disarms_fails_the_run_and_says_so(monkeypatch: pyt
     assert summary.exit_code == ExitCode.NOT_LANDED
     assert any(t["event"] == "disarm_timeout" for t in summary.transitions)
     assert summary.touchdown_error_m is not None  # it did touch down: only the disarm failed
+
+
+def test_a_disarm_refused_on_the_pad_is_forced_and_the_flight_lands() -> None:
+    """ArduPilot SITL kept refusing to disarm, level and still on the ground after a landing on a
+    moving pad: after fsm.force_disarm_after_s of refusals, pressing down yet not moving
+    vertically, lander forces the disarm (MAVLink's force flag) and the landing counts."""
+    base = _mission("sim-stationary.yaml", force_disarm_after_s=1.0)
+    assert base.sim is not None
+    autopilot = base.sim.autopilot.model_copy(update={"land_detect_delay_s": 1e4})
+    mission = base.model_copy(update={"sim": base.sim.model_copy(update={"autopilot": autopilot})})
+    flight = Flight(mission)
+    summary = asyncio.run(_fly(flight))
+    assert summary.outcome == "landed", summary.lines()
+    assert summary.exit_code == ExitCode.LANDED
+    assert _phases(summary)[-2:] == ["disarm", "done"]
+    events = [e.text for e in flight.fake.px4.events]
+    assert "disarm denied: not landed" in events and "disarmed" in events

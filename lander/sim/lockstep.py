@@ -331,7 +331,7 @@ def run_landing(
             if out.phase is Phase.RELEASED:
                 released = True
         # the autopilot's side of discrete commands
-        if command is Command.DISARM and world.land_detected():
+        if (command is Command.DISARM and world.land_detected()) or command is Command.FORCE_DISARM:
             world.quad.state.armed = False
         elif command is Command.LAND:
             world.flight_mode = FlightMode.LAND

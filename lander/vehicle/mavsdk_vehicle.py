@@ -457,3 +457,9 @@ class MavsdkVehicle:
         assert self._action is not None
         self._leave_offboard(self.profile.after_stop | self.profile.after_land)
         await self._call(VehicleFailure.COMMAND_FAILED, "disarm refused", self._action.disarm())
+
+    async def force_disarm(self) -> None:
+        assert self._action is not None
+        self._leave_offboard(self.profile.after_stop | self.profile.after_land)
+        # MAVSDK's kill is MAV_CMD_COMPONENT_ARM_DISARM with the force flag (21196)
+        await self._call(VehicleFailure.COMMAND_FAILED, "forced disarm refused", self._action.kill())
