@@ -45,12 +45,12 @@ def _lockstep(autopilot: str, overrides: dict[str, object], seeds: int) -> list[
 
     from lander.config import load_mission
     from lander.sim.campaign import run_seeds
-    from lander.sim.sitl import _merge
+    from lander.sim.sitl import merge_dotted
 
     path = MISSIONS[autopilot]
     raw = yaml.safe_load(path.read_text())
     raw["pad"] = str((path.parent / raw["pad"]).resolve())
-    merged = _merge(raw, {**overrides, "sim.vehicle": "internal"})
+    merged = merge_dotted(raw, {**overrides, "sim.vehicle": "internal"})
     tmp = Path("/tmp") / f"lander-sitl-table-{autopilot}.yaml"
     tmp.write_text(yaml.safe_dump(merged))
     mission = load_mission(tmp)

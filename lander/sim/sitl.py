@@ -254,7 +254,8 @@ def _tcp_listening(port: int) -> bool:
     return False
 
 
-def _merge(base: dict[str, object], dotted: dict[str, object]) -> dict[str, object]:
+def merge_dotted(base: dict[str, object], dotted: dict[str, object]) -> dict[str, object]:
+    """``base`` with dotted keys (``sim.ugv.speed_mps``) set, nested dicts copied, not shared."""
     out = dict(base)
     for key, value in dotted.items():
         node = out
@@ -297,7 +298,7 @@ def fly(
         pad = base.get("pad")
         if isinstance(pad, str) and not Path(pad).is_absolute():
             base["pad"] = str((mission_path.parent / pad).resolve())
-        mission = _merge(base, {**(overrides or {}), "connection.url": autopilot.url})
+        mission = merge_dotted(base, {**(overrides or {}), "connection.url": autopilot.url})
         mission_file = out_dir / "mission.yaml"
         mission_file.write_text(yaml.safe_dump(mission, sort_keys=False))
         argv = [sys.executable, "-m", "lander", "fly", "--config", str(mission_file)]
