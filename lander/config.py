@@ -357,6 +357,11 @@ class FsmConfig(_Model):
         15.0, description="after touchdown, hand over to the autopilot's land if it has not disarmed by then"
     )
     go_around_climb_m: PositiveFloat = 1.0
+    lost_min_height_m: NonNegFloat = Field(
+        1.0,
+        description="with the pad out of view, hold no lower than this over its last estimate: the "
+        "autopilot's altitude can be decimetres off (PX4 SITL: 0.2 m), and one hold sank onto the ground",
+    )
 
 
 # ---------------------------------------------------------------------------------------------

@@ -140,7 +140,7 @@ class LandingPipeline:
             obs, height, err_h, miss = self._observe(t, tel, pos, nav, vel, est)
             transition = self.fsm.step(obs)
             if transition is not None:
-                self._enter(transition, pos)
+                self._enter(transition, pos, height)
         elif tel.flight_mode is not FlightMode.OFFBOARD and self.seen_offboard and self.fsm.phase in AIRBORNE:
             # even without a position, a takeover still releases control
             transition = self.fsm.apply(
@@ -261,9 +261,12 @@ class LandingPipeline:
         )
         return obs, height, err_h, miss
 
-    def _enter(self, tr: Transition, pos: Vec) -> None:
+    def _enter(self, tr: Transition, pos: Vec, height_m: float | None) -> None:
         if tr.target in (Phase.TRACK, Phase.LOST, Phase.SEARCH):
             self.hold_d_m = float(pos[2])
+        floor = self.mission.fsm.lost_min_height_m
+        if tr.target is Phase.LOST and height_m is not None and height_m < floor:
+            self.hold_d_m = float(pos[2]) - (floor - height_m)  # climb to the floor, then hold
         if tr.target is Phase.TRACK and tr.source not in (Phase.DESCEND, Phase.LOST):
             self.controller.reset(self.controller.last_mps)
         if tr.target is Phase.GO_AROUND:

@@ -212,3 +212,33 @@ def test_a_link_drop_is_refused_by_the_lockstep_simulator(
     path.write_text(text.replace("pad: pads/", f"pad: {ROOT}/missions/pads/"))
     assert main(["sim", "--config", str(path), "--seeds", "1"]) == 2
     assert "needs a MAVLink link" in capsys.readouterr().err
+
+
+def test_losing_the_pad_low_climbs_to_the_floor_instead_of_holding() -> None:
+    """With the pad out of view below fsm.lost_min_height_m, the hold is at the floor: an
+    autopilot's altitude decimetres off (PX4 SITL) must not sink the vehicle onto the ground."""
+    base = load_mission(ROOT / "missions/thesis_stationary_5.yaml")
+    low: list[float] = []
+
+    def find_low(inputs: TickInputs, out: TickOutput, world: World) -> None:
+        h = out.record.height_over_pad_m
+        if out.phase is Phase.DESCEND and h is not None and 0.75 < h < 0.85 and not low:
+            low.append(inputs.time_s)
+
+    run_landing(base, seed=1, on_tick=find_low)
+    assert low, "the clean run never descended through 0.8 m"
+    mission = _with_faults(base, camera_freeze_at_s=low[0], camera_freeze_for_s=1.5)
+    heights: list[float] = []
+
+    def watch(inputs: TickInputs, out: TickOutput, world: World) -> None:
+        if out.phase is Phase.LOST:
+            q = world.quad.state.position_ned_m
+            roof = -world.sim.ugv.roof_height_m
+            heights.append(roof - float(q[2]))
+
+    result = run_landing(mission, seed=1, on_tick=watch)
+    assert heights, "the freeze did not lose the pad"
+    # entered low (~0.6 m), it climbs towards the 1 m floor while the pad is out of view
+    assert heights[0] < 0.8 and max(heights) - heights[0] >= 0.25
+    assert min(heights) >= heights[0] - 0.05  # and never sinks below where it lost the pad
+    assert result.outcome == "landed"
