@@ -17,7 +17,6 @@ import contextlib
 import gc
 import math
 import signal
-import socket
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -38,6 +37,7 @@ from lander.perception.frame import FrameResult, Perception, TrackingPerception
 from lander.pipeline import LandingPipeline, TickInputs
 from lander.record.base import NullRecorder, Recorder, TickTimings
 from lander.sim.judge import Touchdown
+from lander.sim.sitl import free_port as free_udp_port
 from lander.telemetry import Command, LandedState, Setpoint
 from lander.vehicle.base import VehicleError, VehicleFailure
 from lander.vehicle.mavsdk_vehicle import MavsdkVehicle
@@ -144,12 +144,6 @@ class FlightSummary:
         if self.record_path:
             out.append(f"  recorded to {self.record_path}")
         return out
-
-
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def _p(values: list[float], q: float) -> float | None:

@@ -26,7 +26,7 @@ from typing import Literal
 
 AutopilotKind = Literal["px4", "ardupilot"]
 _ENV = {"px4": "PX4_SITL", "ardupilot": "ARDUPILOT_SITL"}
-_READY_MARKER = {"px4": "Ready for takeoff", "ardupilot": ""}
+_PX4_READY = "Ready for takeoff"  # PX4's console line once it can arm
 
 
 class SitlError(Exception):
@@ -58,8 +58,9 @@ def locate(kind: AutopilotKind, environ: dict[str, str] | None = None) -> SitlIn
     return install
 
 
-def free_port(kind: int = socket.SOCK_DGRAM) -> int:
-    with socket.socket(socket.AF_INET, kind) as s:
+def free_port() -> int:
+    """A UDP port on loopback that nothing holds now (the fake vehicle's, a SITL's)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
 
@@ -205,9 +206,9 @@ class SitlAutopilot:
                     f"{self.kind} SITL exited at boot ({self._proc.returncode}): see {self.log_path}"
                 )
             text = self.log_path.read_bytes().decode(errors="replace")
-            if self.kind == "px4" and _READY_MARKER["px4"] in text:
+            if self.kind == "px4" and _PX4_READY in text:
                 return
-            if self.kind == "ardupilot" and _tcp_listening(5760 + 10 * self.instance):
+            if self.kind == "ardupilot" and not _tcp_free(5760 + 10 * self.instance):
                 return  # SERIAL0 waits for lander: the simulation starts when it connects
             time.sleep(0.2)
         self.stop()
@@ -241,17 +242,6 @@ class SitlAutopilot:
 
     def __exit__(self, *exc: object) -> None:
         self.stop()
-
-
-def _tcp_listening(port: int) -> bool:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.settimeout(0.2)
-        # a probe connection would be SERIAL0's first client: only look, via the bind test
-        try:
-            s.bind(("127.0.0.1", port))
-        except OSError:
-            return True
-    return False
 
 
 def merge_dotted(base: dict[str, object], dotted: dict[str, object]) -> dict[str, object]:
