@@ -161,8 +161,8 @@ def bench_live_recording() -> None:
     import subprocess
     import tempfile
 
-    from lander.app import Flight
     from lander.record.mcap_recorder import McapRecorder
+    from lander.wiring import build_flight
 
     root = Path(__file__).resolve().parents[1]
     source = root / "missions/sim-stationary.yaml"
@@ -176,7 +176,7 @@ def bench_live_recording() -> None:
         if record is not None:
             recorder = McapRecorder.open(record, mission)
             recorder.start()
-        summary = await Flight(mission, recorder=recorder).run()
+        summary = await build_flight(mission, recorder=recorder).run()
         if recorder is not None:
             await recorder.close()
         # CPU from the flight's first tick to its last (set-up — loading, connecting, ~1 s of CPU —

@@ -77,6 +77,7 @@ def main() -> int:
     ap.add_argument("--flights", type=int, default=10)
     ap.add_argument("--out", type=Path, default=ROOT / "runs/sitl-table")
     ap.add_argument("--only", default="", help="autopilot (px4 | ardupilot) to fly alone")
+    ap.add_argument("--scenario", default="", help="fly only the scenarios whose name contains this")
     ap.add_argument("--no-lockstep", action="store_true", help="skip the lockstep column")
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
@@ -84,7 +85,7 @@ def main() -> int:
     done: list[dict[str, Any]] = []
     if store.exists():
         done = [json.loads(line) for line in store.read_text().splitlines() if line.strip()]
-    scenarios = [s for s in SCENARIOS if not args.only or s[0] == args.only]
+    scenarios = [s for s in SCENARIOS if (not args.only or s[0] == args.only) and args.scenario in s[1]]
     for autopilot, name, overrides in scenarios:
         try:
             install = locate(autopilot)  # type: ignore[arg-type]

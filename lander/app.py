@@ -3,8 +3,11 @@
 Cooperating tasks under one ``TaskGroup``: camera capture (a thread, newest frame wins) feeding
 perception (a worker thread), telemetry (MAVSDK subscriptions), the control loop (one pipeline
 tick per new detection, and on a deadline so setpoints never stop flowing), the recorder (behind
-its own queue) and an event-loop lag monitor.  With a ``sim:`` section the fake PX4 and the
-simulated camera run in this same process and MAVSDK talks to the fake over loopback UDP.
+its own queue) and an event-loop lag monitor.
+
+A flight is given its parts (:class:`FlightParts`: a vehicle, a camera to open once the vehicle is
+ready, and optionally a simulated world around it) and wires none itself: :mod:`lander.wiring`
+builds them from a mission.
 
 Whatever ends the flight — landing, abort, a pilot's takeover, a lost link, a signal, a task that
 died — ends in :meth:`Flight._safe_stop`: land or hold as configured unless the pilot has control.
@@ -19,6 +22,7 @@ import math
 import signal
 import sys
 import time
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from enum import IntEnum
@@ -36,11 +40,9 @@ from lander.fsm import TERMINAL, Event, Phase
 from lander.perception.frame import FrameResult, Perception, TrackingPerception
 from lander.pipeline import LandingPipeline, TickInputs
 from lander.record.base import NullRecorder, Recorder, TickTimings
-from lander.sim.judge import Touchdown
-from lander.sim.sitl import free_port as free_udp_port
+from lander.sim.harness import SimHarness
 from lander.telemetry import Command, LandedState, Setpoint
-from lander.vehicle.base import VehicleError, VehicleFailure
-from lander.vehicle.mavsdk_vehicle import MavsdkVehicle
+from lander.vehicle.base import Vehicle, VehicleError, VehicleFailure
 
 log = structlog.get_logger("lander.fly")
 
@@ -150,12 +152,23 @@ def _p(values: list[float], q: float) -> float | None:
     return float(np.percentile(values, q)) if values else None
 
 
+@dataclass
+class FlightParts:
+    """What a flight flies with.  ``camera`` is called once the vehicle is ready (a virtual
+    camera needs the vehicle's truth); ``sim`` is the simulated world, when there is one."""
+
+    vehicle: Vehicle
+    camera: Callable[[], FrameSource]
+    sim: SimHarness | None = None
+
+
 class Flight:
     """One `lander fly` run.  Build it, then ``await run()``; the summary says how it went."""
 
     def __init__(
         self,
         mission: MissionConfig,
+        parts: FlightParts,
         recorder: Recorder | None = None,
         clock: Clock | None = None,
         record_path: str | None = None,
@@ -164,9 +177,9 @@ class Flight:
         self.clock = clock or MonotonicClock()
         self.recorder: Recorder = recorder or NullRecorder()
         self.record_path = record_path
-        self.fake: Any = None  # lander.sim.mavlink_vehicle.FakeVehicle when the vehicle is built in
-        self.external: Any = None  # lander.sim.external.ExternalWorld: virtual robot, real autopilot
-        self.vehicle: MavsdkVehicle | None = None
+        self.vehicle: Vehicle = parts.vehicle
+        self.sim: SimHarness | None = parts.sim
+        self._open_camera = parts.camera
         self.capture: CameraCapture | None = None
         self.pipeline: LandingPipeline | None = None
         self.stop_requested = asyncio.Event()
@@ -185,37 +198,6 @@ class Flight:
         self._disarm_requested_s: float | None = None
         self._in_control = False  # armed by us, or in offboard: a stop must hand over
         self._perception: Perception | None = None
-
-    # ------------------------------------------------------------------ set-up
-    def _embedded(self) -> bool:
-        return self.mission.sim is not None and self.mission.sim.vehicle == "internal"
-
-    async def _start_fake(self) -> str:
-        from lander.sim.mavlink_vehicle import FakeVehicle
-
-        port = free_udp_port()
-        self.fake = FakeVehicle(self.mission, ("127.0.0.1", port))
-        await self.fake.start()
-        return f"udpin://127.0.0.1:{port}"
-
-    def _camera_source(self) -> FrameSource:
-        m = self.mission
-        if m.sim is not None and m.camera.source == "sim":
-            from lander.camera.sim_source import SimCameraSource
-
-            if self.fake is not None:
-                fake = self.fake
-                return SimCameraSource(m, fake.camera_view, lambda: fake.sim_time_s, self.clock, m.sim.seed)
-            from lander.sim.external import ExternalWorld
-
-            assert self.vehicle is not None
-            self.external = ExternalWorld(m, self.clock, self.vehicle.telemetry, self.vehicle.truth)
-            return SimCameraSource(m, self.external.camera_view, self.external.time_s, self.clock, m.sim.seed)
-        if m.camera.source == "sim":
-            raise CameraError("camera.source is 'sim' but the mission has no `sim:` section")
-        from lander.camera.opencv_source import OpenCvSource
-
-        return OpenCvSource(m.camera, self.clock)
 
     # ------------------------------------------------------------------ run
     async def run(self) -> FlightSummary:
@@ -244,7 +226,6 @@ class Flight:
 
     async def _run(self) -> FlightSummary:
         m = self.mission
-        url = m.connection.url
         if m.camera.source == "sim" and m.sim is None:
             # a mission that cannot see must not take off: say so before touching the vehicle
             message = "camera.source is 'sim' but the mission has no `sim:` section: set a camera source"
@@ -278,11 +259,9 @@ class Flight:
         outcome, code, message = "aborted", ExitCode.NOT_LANDED, ""
         try:
             async with asyncio.TaskGroup() as group:
-                if self._embedded():
-                    url = await self._start_fake()
-                    helpers.append(group.create_task(self._guard("fake vehicle", self.fake.run())))
-                connection = m.connection.model_copy(update={"url": url})
-                self.vehicle = MavsdkVehicle(connection, m.controller, self.clock)
+                if self.sim is not None:
+                    await self.sim.start()
+                    helpers.append(group.create_task(self._guard("simulator", self._run_sim(self.sim))))
                 helpers.append(group.create_task(self._guard("lag monitor", self._monitor_lag())))
                 try:
                     outcome, code, message = await self._fly(group, helpers)
@@ -318,15 +297,18 @@ class Flight:
             raise _TaskDied(f"{name} failed: {exc!r}") from exc
         raise _TaskDied(f"{name} stopped unexpectedly")
 
+    async def _run_sim(self, sim: SimHarness) -> None:
+        await sim.run()
+        await asyncio.Event().wait()  # a world with no task of its own: nothing ended
+
     async def _fly(
         self, group: asyncio.TaskGroup, helpers: list[asyncio.Task[None]]
     ) -> tuple[str, ExitCode, str]:
         m = self.mission
         vehicle = self.vehicle
-        assert vehicle is not None
         await vehicle.connect(m.connection.ready_timeout_s)
-        if m.sim is not None and m.sim.vehicle == "external":
-            await vehicle.request_truth(m.camera.frame_rate_hz * 2)
+        if self.sim is not None:
+            await self.sim.attach(vehicle)
         helpers.append(group.create_task(self._guard("telemetry", vehicle.run_telemetry())))
         # waiting for the autopilot can take a minute (ArduPilot's estimator): a signal ends it
         ready = asyncio.create_task(vehicle.wait_ready(m.connection.ready_timeout_s))
@@ -338,7 +320,7 @@ class Flight:
         if ready not in done:
             return "interrupted", ExitCode.INTERRUPTED, "stopped by a signal before take-off"
         ready.result()  # raises the vehicle's not-ready error
-        source = await asyncio.to_thread(self._camera_source)  # off the loop: building one is not free
+        source = await asyncio.to_thread(self._open_camera)  # off the loop: building one is not free
         self.capture = CameraCapture(
             source,
             (m.camera.intrinsics.height_px, m.camera.intrinsics.width_px),
@@ -358,7 +340,6 @@ class Flight:
 
     async def _take_off(self) -> None:
         vehicle = self.vehicle
-        assert vehicle is not None
         if self.stop_requested.is_set():
             raise _Interrupted  # before arming: nothing to undo
         tel = vehicle.telemetry()
@@ -389,7 +370,6 @@ class Flight:
         log.info("offboard started")
 
     def _check_link(self) -> None:
-        assert self.vehicle is not None
         last = self.vehicle.last_message_s()
         if last is not None and self.clock.now_s() - last > self.mission.connection.link_timeout_s:
             raise _LinkLost
@@ -397,7 +377,7 @@ class Flight:
     async def _perceive(self) -> None:
         capture = self.capture
         vehicle = self.vehicle
-        assert capture is not None and vehicle is not None
+        assert capture is not None
         assert self._perception is not None  # built before the flight began
         tracker = TrackingPerception(self._perception)
         loop = asyncio.get_running_loop()
@@ -430,7 +410,7 @@ class Flight:
     async def _control(self) -> tuple[str, ExitCode, str]:
         m = self.mission
         vehicle = self.vehicle
-        assert vehicle is not None and self.capture is not None
+        assert self.capture is not None
         period = 1.0 / m.connection.setpoint_rate_hz
         self.pipeline = pipeline = LandingPipeline(m, start_time_s=self.clock.now_s())
         self.recorder.run_started(pipeline.start_time_s, "live", m.sim.seed if m.sim else None)
@@ -489,10 +469,9 @@ class Flight:
                     ),
                     detection.sequence if detection else None,
                 )
-                if self.fake is not None:
-                    self.recorder.truth(start, self.fake.camera_view())
-                elif self.external is not None and self.external.last_view is not None:
-                    self.recorder.truth(start, self.external.last_view)
+                view = self.sim.truth_view() if self.sim is not None else None
+                if view is not None:
+                    self.recorder.truth(start, view)
                 if out.transition is not None:
                     tr = out.transition
                     log.info("transition", source=tr.source.value, target=tr.target.value, reason=tr.reason)
@@ -507,7 +486,6 @@ class Flight:
 
     async def _act(self, command: Command, setpoint: Setpoint | None) -> Setpoint | None:
         vehicle = self.vehicle
-        assert vehicle is not None
         if vehicle.released or command is Command.RELEASE:
             return None
         if command in (Command.DISARM, Command.FORCE_DISARM):
@@ -531,7 +509,7 @@ class Flight:
         return setpoint if await vehicle.send_setpoint(setpoint) else None
 
     async def _finish(self, phase: Phase) -> tuple[str, ExitCode, str]:
-        assert self.vehicle is not None and self.pipeline is not None
+        assert self.pipeline is not None
         if phase is Phase.RELEASED:
             log.warning("the pilot has control: lander commands nothing more")
             return "released", ExitCode.PILOT, "a pilot took over"
@@ -550,35 +528,14 @@ class Flight:
         outcome = self._judged("landed")
         return outcome, ExitCode.LANDED if outcome == "landed" else ExitCode.NOT_LANDED, ""
 
-    def _truth_touchdown(self) -> Touchdown | None:
-        if self.fake is not None:
-            td: Touchdown | None = self.fake.px4.world.touchdown
-            return td
-        if self.external is not None:
-            return self.external.touchdown  # type: ignore[no-any-return]
-        return None
-
     def _judged(self, default: str) -> str:
         """With a simulated world, the truth judges the touchdown (never the pipeline)."""
-        if default != "landed" or self.mission.sim is None:
-            return default
-        if self.external is not None and self.external.use.truth_frames == 0:
-            log.warning("no simulator truth: the landing is not judged, only reported by the pipeline")
-            return default
-        if self.fake is None and self.external is None:
-            return default
-        from lander.sim.judge import touchdown_outcome
-
-        td = self._truth_touchdown()
-        if td is None:
-            return "timeout"
-        return touchdown_outcome(self.mission.sim, td)
+        return default if self.sim is None else self.sim.judged(default)
 
     async def _wait_landed(self) -> bool:
         """After a hand-over: True once the vehicle is disarmed (or a pilot has it).  Still armed
         on the ground at the end, it is sent a disarm, and the run says so loudly."""
         vehicle = self.vehicle
-        assert vehicle is not None
         if vehicle.released:
             return True
         deadline = self.clock.now_s() + _LANDING_WAIT_S
@@ -605,7 +562,6 @@ class Flight:
     async def _link_lost(self) -> tuple[str, ExitCode, str]:
         m = self.mission
         vehicle = self.vehicle
-        assert vehicle is not None
         log.error(
             "link lost: no telemetry; the autopilot's own failsafe has the vehicle",
             timeout_s=m.connection.link_timeout_s,
@@ -624,7 +580,7 @@ class Flight:
 
     async def _command_abort_action(self, force: bool = False) -> None:
         vehicle = self.vehicle
-        if vehicle is None or vehicle.released:
+        if vehicle.released:
             return
         try:
             if self.mission.fsm.abort_action is AbortAction.LAND:
@@ -637,7 +593,7 @@ class Flight:
     async def _safe_stop(self, why: str) -> None:
         """Out of offboard into the autopilot's land or hold, unless the pilot has control."""
         vehicle = self.vehicle
-        if vehicle is None or vehicle.released or not self._in_control:
+        if vehicle.released or not self._in_control:
             return
         self._in_control = False  # once: the hand-over is not repeated
         log.warning("safe stop", reason=why, action=self.mission.fsm.abort_action.value)
@@ -664,12 +620,9 @@ class Flight:
     async def _teardown(self) -> None:
         if self.capture is not None:
             await asyncio.to_thread(self.capture.stop)
-        if self.vehicle is not None:
-            await self.vehicle.close()
-        if self.fake is not None:
-            self.fake.close()
-        if self.external is not None:
-            self.external.close()
+        await self.vehicle.close()
+        if self.sim is not None:
+            self.sim.close()
 
     def _summary(self, outcome: str, code: int, message: str) -> FlightSummary:
         pipeline = self.pipeline
@@ -690,16 +643,17 @@ class Flight:
             ]
             touchdown = next((t for t in pipeline.fsm.history if t.target is Phase.TOUCHDOWN), None)
             contact_s = touchdown.time_s if touchdown is not None else None
-            if self.external is not None and self.external.touchdown_clock_s is not None:
-                contact_s = self.external.touchdown_clock_s
+            truth_contact_s = self.sim.touchdown_clock_s() if self.sim is not None else None
+            if truth_contact_s is not None:
+                contact_s = truth_contact_s
             if contact_s is not None and pipeline.first_detection_s is not None:
                 ttl = contact_s - pipeline.first_detection_s
-        td = self._truth_touchdown()
+        td = self.sim.touchdown() if self.sim is not None else None
         rel_speed = None
         if td is not None:
             td_error = td.error_m
             rel_speed = (td.horizontal_speed_mps, td.vertical_speed_mps)
-        use = self.external.use if self.external is not None else None
+        use = self.sim.camera_use() if self.sim is not None else None
         gaps = np.diff(self._send_times_s) if len(self._send_times_s) > 1 else np.array([])
         rate = None
         if len(self._send_times_s) > 1:
@@ -722,7 +676,7 @@ class Flight:
             ticks=self._ticks,
             frames=self._frames,
             detections=self._detections,
-            setpoints_sent=self.vehicle.setpoints_sent if self.vehicle else 0,
+            setpoints_sent=self.vehicle.setpoints_sent,
             setpoint_rate_hz=rate,
             max_setpoint_gap_s=float(gaps.max()) if gaps.size else None,
             loop_lag_max_s=max(self._lags_s, default=0.0),

@@ -154,8 +154,8 @@ def cmd_fly(args: argparse.Namespace) -> int:
     import asyncio
     from datetime import UTC, datetime
 
-    from lander.app import Flight
     from lander.logs import configure_logging
+    from lander.wiring import build_flight
 
     mission = _load(args.config)
     configure_logging(json_lines=True if args.json_logs else None)
@@ -176,7 +176,7 @@ def cmd_fly(args: argparse.Namespace) -> int:
             return EXIT_BAD_INPUT
 
     async def run() -> int:
-        flight = Flight(mission, recorder=recorder, record_path=record_path)
+        flight = build_flight(mission, recorder=recorder, record_path=record_path)
         if recorder is not None:
             recorder.start()
         try:

@@ -18,12 +18,15 @@ import pytest
 from mcap.reader import make_reader
 
 import lander.app
-from lander.app import ExitCode, Flight, FlightSummary, free_udp_port
+from lander.app import ExitCode, Flight, FlightSummary
 from lander.config import MissionConfig, load_mission
 from lander.fsm import Phase
 from lander.record.mcap_recorder import McapRecorder
 from lander.record.reader import read_log
 from lander.record.replay import replay
+from lander.sim.harness import BuiltInAutopilot, VirtualRobot
+from lander.sim.sitl import free_port as free_udp_port
+from lander.wiring import build_flight
 
 MISSIONS = Path(__file__).resolve().parents[1] / "missions"
 _FLIGHT_TIMEOUT_S = 150.0
@@ -43,7 +46,7 @@ async def _fly(flight: Flight, when: Phase | None = None, hook: Hook | None = No
         while True:
             p = flight.pipeline
             if p is not None and p.fsm.phase is when and hook is not None:
-                with flight.fake.lock:
+                with _fake(flight).lock:
                     hook(flight)
                 return
             await asyncio.sleep(0.01)
@@ -71,12 +74,18 @@ def _external(name: str) -> tuple[MissionConfig, MissionConfig, int]:
     return base, mission, port
 
 
+def _fake(flight: Flight) -> Any:
+    """The built-in fake autopilot the flight flies against."""
+    assert isinstance(flight.sim, BuiltInAutopilot)
+    return flight.sim.fake
+
+
 def _phases(summary: FlightSummary) -> list[str]:
     return [t["to"] for t in summary.transitions]
 
 
 def _offboard_requests(flight: Flight) -> list[float]:
-    return [t for t, mode, _ in flight.fake.stats.mode_requests if mode == "OFFBOARD"]
+    return [t for t, mode, _ in _fake(flight).stats.mode_requests if mode == "OFFBOARD"]
 
 
 def test_lands_on_a_stationary_pad_and_records_every_tick(tmp_path: Path) -> None:
@@ -87,7 +96,7 @@ def test_lands_on_a_stationary_pad_and_records_every_tick(tmp_path: Path) -> Non
     path = tmp_path / "flight.mcap"
     recorder = McapRecorder.open(path, mission)
     recorder.start()
-    flight = Flight(mission, recorder=recorder, record_path=str(path))
+    flight = build_flight(mission, recorder=recorder, record_path=str(path))
 
     async def go() -> FlightSummary:
         try:
@@ -102,9 +111,9 @@ def test_lands_on_a_stationary_pad_and_records_every_tick(tmp_path: Path) -> Non
     phases = _phases(summary)
     for phase in ("goto_search", "track", "descend", "commit", "touchdown", "disarm", "done"):
         assert phase in phases
-    assert not flight.fake.px4.armed  # disarmed on the pad
+    assert not _fake(flight).px4.armed  # disarmed on the pad
     # the vehicle never fell out of offboard for lack of setpoints
-    assert not any("setpoints lost" in e.text for e in flight.fake.px4.events)
+    assert not any("setpoints lost" in e.text for e in _fake(flight).px4.events)
     # every tick of the pipeline is in the file, in order
     with path.open("rb") as f:
         reader = make_reader(f)
@@ -124,13 +133,14 @@ def test_lands_on_a_stationary_pad_and_records_every_tick(tmp_path: Path) -> Non
 
 
 def test_lands_on_a_pad_moving_at_one_metre_per_second(monkeypatch: pytest.MonkeyPatch) -> None:
-    flight = Flight(_mission("sim-moving-1ms.yaml"))
+    flight = build_flight(_mission("sim-moving-1ms.yaml"))
     vehicles_when_perception_built: list[Any] = []
 
     class WatchedPerception(lander.app.Perception):
         def __init__(self, mission: MissionConfig) -> None:
             # a first run compiles perception's kernels for ~12 s: that must happen on the ground
-            vehicles_when_perception_built.append((flight.fake, flight.vehicle))
+            # ...before the fake autopilot has a port and before the vehicle has been heard from
+            vehicles_when_perception_built.append((_fake(flight).local_port, flight.vehicle.telemetry()))
             opencv_threads.append(cv2.getNumThreads())
             super().__init__(mission)
 
@@ -159,12 +169,12 @@ def test_lands_on_a_pad_moving_at_one_metre_per_second(monkeypatch: pytest.Monke
 
 def test_pilot_takeover_mid_descent_stops_commanding_for_good() -> None:
     mission = _mission("sim-stationary.yaml")
-    flight = Flight(mission)
-    summary = asyncio.run(_fly(flight, Phase.DESCEND, lambda f: f.fake.px4.inject_pilot_takeover()))
+    flight = build_flight(mission)
+    summary = asyncio.run(_fly(flight, Phase.DESCEND, lambda f: _fake(f).px4.inject_pilot_takeover()))
     assert summary.outcome == "released", summary.lines()
     assert summary.exit_code == ExitCode.PILOT
     assert _phases(summary)[-1] == "released"
-    stats = flight.fake.stats
+    stats = _fake(flight).stats
     announced = next(t for t, mode in stats.mode_announced if mode == "POSCTL")
     period = 1.0 / mission.connection.setpoint_rate_hz
     # After the heartbeat that showed the pilot's mode reached lander, at most one control period
@@ -173,16 +183,16 @@ def test_pilot_takeover_mid_descent_stops_commanding_for_good() -> None:
     assert late == []
     # and lander never asked for offboard again
     assert all(t < announced for t in _offboard_requests(flight))
-    assert flight.fake.px4.mode.name == "POSCTL"
+    assert _fake(flight).px4.mode.name == "POSCTL"
 
 
 def test_link_loss_is_a_safe_stop_with_a_non_zero_exit() -> None:
     mission = _mission("sim-stationary.yaml")
-    flight = Flight(mission)
-    summary = asyncio.run(_fly(flight, Phase.DESCEND, lambda f: f.fake.px4.inject_link_drop(3.0)))
+    flight = build_flight(mission)
+    summary = asyncio.run(_fly(flight, Phase.DESCEND, lambda f: _fake(f).px4.inject_link_drop(3.0)))
     assert summary.outcome == "link_lost", summary.lines()
     assert summary.exit_code == ExitCode.LINK_LOST
-    px4 = flight.fake.px4
+    px4 = _fake(flight).px4
     # the autopilot's own failsafe held the vehicle, and it ends landing (ours or its own)
     assert any("setpoints lost" in e.text for e in px4.events)
     assert px4.mode.name in ("LAND", "READY", "HOLD")
@@ -192,7 +202,7 @@ def test_link_loss_is_a_safe_stop_with_a_non_zero_exit() -> None:
 
 def test_camera_freeze_holds_then_searches_again() -> None:
     mission = _mission("sim-stationary.yaml", lost_timeout_s=1.0)
-    flight = Flight(mission)
+    flight = build_flight(mission)
 
     def freeze(f: Flight) -> None:
         f.capture._source.inject_freeze(4.0)  # type: ignore[union-attr]
@@ -216,7 +226,7 @@ def test_no_autopilot_is_a_clear_vehicle_error(url: str) -> None:
             "camera": mission.camera.model_copy(update={"source": "0"}),
         }
     )
-    summary = asyncio.run(Flight(mission).run())
+    summary = asyncio.run(build_flight(mission).run())
     assert summary.outcome == "vehicle_error"
     assert summary.exit_code == ExitCode.VEHICLE
     assert "no autopilot" in summary.message
@@ -232,7 +242,7 @@ def test_virtual_camera_against_an_external_autopilot_uses_its_truth() -> None:
         autopilot = FakeVehicle(base, ("127.0.0.1", port))
         await autopilot.start()
         runner = asyncio.create_task(autopilot.run())
-        flight = Flight(mission)
+        flight = build_flight(mission)
         try:
             return await asyncio.wait_for(flight.run(), _FLIGHT_TIMEOUT_S), flight
         finally:
@@ -240,8 +250,8 @@ def test_virtual_camera_against_an_external_autopilot_uses_its_truth() -> None:
             await runner
 
     summary, flight = asyncio.run(go())
-    assert flight.fake is None and flight.external is not None
-    assert flight.external.use.truth_frames > 0  # rendered from HIL_STATE_QUATERNION, not the estimate
+    assert isinstance(flight.sim, VirtualRobot) and flight.sim.world is not None
+    assert flight.sim.world.use.truth_frames > 0  # rendered from HIL_STATE_QUATERNION, not the estimate
     assert summary.camera_fallbacks == 0 and summary.camera_estimate_frames == 0
     assert summary.outcome == "landed", summary.lines()
     assert summary.exit_code == 0
@@ -255,12 +265,12 @@ def test_a_camera_that_cannot_open_is_a_clear_camera_error() -> None:
     mission = base.model_copy(
         update={"camera": base.camera.model_copy(update={"source": "/nonexistent/video.mp4"})}
     )
-    flight = Flight(mission)
+    flight = build_flight(mission)
     summary = asyncio.run(asyncio.wait_for(flight.run(), _FLIGHT_TIMEOUT_S))
     assert summary.outcome == "camera_error"
     assert summary.exit_code == ExitCode.CAMERA
     assert "neither a device, a pipeline nor a file" in summary.message
-    assert not flight.fake.px4.armed  # never armed without a camera
+    assert not _fake(flight).px4.armed  # never armed without a camera
 
 
 @pytest.mark.parametrize("signal_name", ["SIGINT", "SIGTERM"])
@@ -301,7 +311,7 @@ def test_a_signal_is_a_safe_stop_that_finishes_the_log(tmp_path: Path, signal_na
 
 
 def test_a_simulated_camera_without_a_simulation_is_refused_before_connecting() -> None:
-    summary = asyncio.run(Flight(MissionConfig()).run())
+    summary = asyncio.run(build_flight(MissionConfig()).run())
     assert summary.outcome == "camera_error"
     assert summary.exit_code == ExitCode.CAMERA
     assert "no `sim:` section" in summary.message
@@ -338,7 +348,7 @@ def test_a_second_source_with_the_same_system_id_is_ignored_and_the_flight_lands
         autopilot = FakeVehicle(base, ("127.0.0.1", port))
         await autopilot.start()
         runner = asyncio.create_task(autopilot.run())
-        flight = Flight(mission)
+        flight = build_flight(mission)
 
         async def join_once_bound() -> None:
             while True:  # the guard binds to the first autopilot heard: the intruder joins once it has
@@ -375,7 +385,7 @@ def test_a_vehicle_that_never_disarms_fails_the_run_and_says_so(monkeypatch: pyt
     assert base.sim is not None
     autopilot = base.sim.autopilot.model_copy(update={"land_detect_delay_s": 1e4})
     mission = base.model_copy(update={"sim": base.sim.model_copy(update={"autopilot": autopilot})})
-    summary = asyncio.run(_fly(Flight(mission)))
+    summary = asyncio.run(_fly(build_flight(mission)))
     assert summary.outcome == "left_armed", summary.lines()
     assert summary.exit_code == ExitCode.NOT_LANDED
     assert any(t["event"] == "disarm_timeout" for t in summary.transitions)
@@ -390,10 +400,10 @@ def test_a_disarm_refused_on_the_pad_is_forced_and_the_flight_lands() -> None:
     assert base.sim is not None
     autopilot = base.sim.autopilot.model_copy(update={"land_detect_delay_s": 1e4})
     mission = base.model_copy(update={"sim": base.sim.model_copy(update={"autopilot": autopilot})})
-    flight = Flight(mission)
+    flight = build_flight(mission)
     summary = asyncio.run(_fly(flight))
     assert summary.outcome == "landed", summary.lines()
     assert summary.exit_code == ExitCode.LANDED
     assert _phases(summary)[-2:] == ["disarm", "done"]
-    events = [e.text for e in flight.fake.px4.events]
+    events = [e.text for e in _fake(flight).px4.events]
     assert "disarm denied: not landed" in events and "disarmed" in events

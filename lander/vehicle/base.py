@@ -84,3 +84,14 @@ class Vehicle(Protocol):
     def released(self) -> bool:
         """A pilot or ground station took the vehicle out of offboard: never command again."""
         ...
+
+    @property
+    def setpoints_sent(self) -> int: ...
+
+    async def request_truth(self, rate_hz: float) -> bool:
+        """Ask a simulator for the vehicle's true state; False where there is none."""
+        ...
+
+    def truth(self) -> VehicleTruth | None:
+        """The latest true state from a simulator (None on a real vehicle)."""
+        ...

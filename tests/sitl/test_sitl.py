@@ -35,23 +35,42 @@ def ardupilot() -> SitlInstall:
     return locate("ardupilot")
 
 
-def _landed_on_the_pad(summary: dict[str, Any]) -> None:
-    assert summary["outcome"] == "landed", summary.get("message")
-    assert summary["exit_code"] == 0
-    assert summary["touchdown_error_m"] is not None, "no truth: the landing was not judged"
-    assert summary["touchdown_error_m"] <= ERROR_BOUND_M
+def _describe(summary: dict[str, Any], out_dir: Path | None) -> str:
+    """What a failed flight did, in the failure's own message (CI keeps no flight directory)."""
+    keys = ("outcome", "exit_code", "message", "touchdown_error_m", "touchdown_rel_speed_mps", "retries")
+    lines = [json.dumps({k: summary.get(k) for k in keys})]
+    lines += [
+        f"  {t['time_s']:7.2f} s  {t['from']} -> {t['to']}: {t['reason']}"
+        for t in summary.get("transitions", [])
+    ]
+    log_path = out_dir / "lander.log" if out_dir is not None else None
+    if log_path is not None and log_path.exists():
+        wanted = ("warning", "error", "first contact", "disarm", "mode")
+        tail = [
+            ln for ln in log_path.read_text(errors="replace").splitlines() if any(w in ln for w in wanted)
+        ]
+        lines += ["  log: " + ln[:300] for ln in tail[-25:]]
+    return "\n".join(lines)
+
+
+def _landed_on_the_pad(summary: dict[str, Any], out_dir: Path | None = None) -> None:
+    why = _describe(summary, out_dir)
+    assert summary["outcome"] == "landed", why
+    assert summary["exit_code"] == 0, why
+    assert summary["touchdown_error_m"] is not None, "no truth: the landing was not judged\n" + why
+    assert summary["touchdown_error_m"] <= ERROR_BOUND_M, why
     horizontal_mps, vertical_mps = summary["touchdown_rel_speed_mps"]
-    assert horizontal_mps <= 0.5 and vertical_mps <= 1.5
-    assert summary["camera_fallbacks"] == 0, "the camera rendered from the estimate"
+    assert horizontal_mps <= 0.5 and vertical_mps <= 1.5, why
+    assert summary["camera_fallbacks"] == 0, "the camera rendered from the estimate\n" + why
 
 
 def test_px4_lands_on_a_stationary_pad(px4: SitlInstall, tmp_path: Path) -> None:
-    _landed_on_the_pad(fly(px4, PX4_MISSION, tmp_path, STATIONARY))
+    _landed_on_the_pad(fly(px4, PX4_MISSION, tmp_path, STATIONARY), tmp_path)
 
 
 def test_px4_lands_on_a_robot_driving_at_one_metre_per_second(px4: SitlInstall, tmp_path: Path) -> None:
     summary = fly(px4, PX4_MISSION, tmp_path, {"sim.ugv.speed_mps": 1.0})
-    _landed_on_the_pad(summary)
+    _landed_on_the_pad(summary, tmp_path)
     phases = [t["to"] for t in summary["transitions"]]
     # our own contact detection, not PX4's land detector seconds later, ended the descent
     assert "touchdown" in phases and phases[-1] == "done"
@@ -93,12 +112,12 @@ def test_px4_dying_in_the_air_is_a_lost_link(px4: SitlInstall, tmp_path: Path) -
 def test_ardupilot_lands_on_a_stationary_pad_with_stock_parameters(
     ardupilot: SitlInstall, tmp_path: Path
 ) -> None:
-    _landed_on_the_pad(fly(ardupilot, ARDUPILOT_MISSION, tmp_path, STATIONARY))
+    _landed_on_the_pad(fly(ardupilot, ARDUPILOT_MISSION, tmp_path, STATIONARY), tmp_path)
 
 
 def test_ardupilot_lands_on_a_robot_driving_at_one_metre_per_second(
     ardupilot: SitlInstall, tmp_path: Path
 ) -> None:
     summary = fly(ardupilot, ARDUPILOT_MISSION, tmp_path, {"sim.ugv.speed_mps": 1.0})
-    _landed_on_the_pad(summary)
+    _landed_on_the_pad(summary, tmp_path)
     assert summary["transitions"][-1]["to"] == "done"  # disarmed on the ground, not left armed
