@@ -83,7 +83,7 @@ def _with(mission: MissionConfig, lossless: bool = False, mjpeg: bool = False) -
 
 def _jpeg_encode_s(mission: MissionConfig) -> float:
     """One frame's JPEG encoding: what recording adds per frame, or an MJPEG camera does itself."""
-    from lander.sim.lockstep import World
+    from lander.sim.world import World
 
     assert mission.sim is not None
     image = World(mission, mission.sim, 0).render()

@@ -9,7 +9,8 @@ from lander.cli import main
 from lander.config import MissionConfig, SimConfig, SimFaultsConfig, SimUgvConfig, UgvPath, load_mission
 from lander.fsm import Phase
 from lander.pipeline import TickInputs, TickOutput
-from lander.sim.lockstep import World, run_landing
+from lander.sim.lockstep import run_landing
+from lander.sim.world import World
 from lander.telemetry import Command, FlightMode
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -88,6 +89,11 @@ def test_retries_exhausted_aborts() -> None:
     assert result.outcome == "aborted"
     assert result.transitions[-1].target is Phase.ABORT
     assert result.transitions[-1].reason == "no retries left"
+    # the abort hands over to the fake autopilot's own land (the one model `lander fly` talks to),
+    # which lands it and disarms
+    modes = [mode for _, mode, _ in result.autopilot_modes]
+    assert modes[0] == "OFFBOARD" and modes[-2:] == ["LAND", "READY"]
+    assert result.disarmed
 
 
 def test_search_timeout_and_battery_abort() -> None:

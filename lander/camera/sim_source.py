@@ -1,7 +1,8 @@
 """The simulated camera: renders the true world of the fake vehicle at its frame rate, in real time.
 
 Each frame is exposed at ``t`` (its capture stamp) and delivered ``sim.camera.latency_s`` later, as
-a USB camera's pipeline would; frame drops and freezes come from ``sim.faults``.  A freeze repeats
+a USB camera's pipeline would; frame drops and freezes come from the flight's fault schedule
+(:mod:`lander.sim.faults`, the one the fake autopilot reads).  A freeze repeats
 the last image bit for bit, as a stuck driver buffer does.  With ``camera.pixel_format: mjpeg`` it
 is a camera that sends MJPEG: each frame comes with the JPEG it was decoded from.
 """
@@ -19,7 +20,8 @@ from lander.camera.base import Frame
 from lander.clock import Clock
 from lander.config import MissionConfig
 from lander.sim.camera import CameraView, PadRenderer, as_delivered
-from lander.sim.lockstep import render_view
+from lander.sim.faults import FaultSchedule
+from lander.sim.world import render_view
 
 
 class SimCameraSource:
@@ -30,8 +32,10 @@ class SimCameraSource:
         sim_time_s: Callable[[], float],
         clock: Clock,
         seed: int,
+        faults: FaultSchedule | None = None,
     ) -> None:
         assert mission.sim is not None
+        self._faults = faults or FaultSchedule(mission.sim.faults)
         self._mission = mission
         self._sim = mission.sim
         self._view = view
@@ -44,7 +48,6 @@ class SimCameraSource:
         self._sequence = 0
         self._last_image: NDArray[np.uint8] | None = None
         self._last_jpeg: bytes | None = None
-        self._freeze_until_s: float | None = None
         self._pending: deque[tuple[float, float, NDArray[np.uint8], bytes | None]] = deque()
 
     def open(self) -> None:
@@ -52,20 +55,10 @@ class SimCameraSource:
 
     def inject_freeze(self, for_s: float) -> None:
         """From now on, repeat the last image for ``for_s`` seconds of sim time."""
-        self._freeze_until_s = self._sim_time_s() + for_s
-
-    def _frozen(self) -> bool:
-        f = self._sim.faults
-        t = self._sim_time_s()
-        if self._freeze_until_s is not None and t < self._freeze_until_s:
-            return True
-        return (
-            f.camera_freeze_at_s is not None
-            and f.camera_freeze_at_s <= t < f.camera_freeze_at_s + f.camera_freeze_for_s
-        )
+        self._faults.inject_freeze(self._sim_time_s(), for_s)
 
     def read(self) -> Frame | None:
-        faults = self._sim.faults
+        faults = self._faults
         latency_s = self._sim.camera.latency_s + faults.extra_latency_s
         while True:
             assert self._next_s is not None
@@ -77,9 +70,9 @@ class SimCameraSource:
             if now >= self._next_s:
                 # Exposures keep their rhythm while earlier frames are still in the pipe.
                 self._next_s = max(self._next_s + self.frame_period_s, now - self.frame_period_s)
-                if self._rng.random() < faults.frame_drop_prob:
+                if faults.frame_dropped(self._rng):
                     continue
-                if self._frozen() and self._last_image is not None:
+                if faults.camera_frozen(self._sim_time_s()) and self._last_image is not None:
                     image, jpeg = self._last_image, self._last_jpeg
                 else:
                     rendered = render_view(self._renderer, self._sim, self._view(), self._rng)

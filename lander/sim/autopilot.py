@@ -18,7 +18,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lander.config import MissionConfig, SimConfig
-from lander.sim.lockstep import World
+from lander.sim.faults import FaultSchedule
+from lander.sim.world import World
 from lander.telemetry import FlightMode, Telemetry
 
 Vec = NDArray[np.float64]
@@ -89,7 +90,8 @@ class FakePx4:
             raise ValueError("the fake autopilot needs the mission's `sim:` section")
         self.sim: SimConfig = mission.sim
         self.cfg = mission.sim.autopilot
-        self.world = World(mission, mission.sim, self.sim.seed if seed is None else seed)
+        self.faults = FaultSchedule(mission.sim.faults)
+        self.world = World(mission, mission.sim, self.sim.seed if seed is None else seed, self.faults)
         self.world.flight_mode = FlightMode.HOLD
         q = self.world.quad.state
         q.armed = False
@@ -104,8 +106,6 @@ class FakePx4:
         self.landed_since_s: float | None = None
         self.events: list[AutopilotEvent] = []
         self.mode_changes: list[tuple[float, Px4Mode, str]] = []
-        self._pilot_done = False
-        self._link_down_until_s: float | None = None
         if not q.on_ground:
             q.armed = True  # a scenario that starts airborne starts armed, holding
         self.telemetry_state: Telemetry = self.world.telemetry(0.0)
@@ -277,30 +277,19 @@ class FakePx4:
             self.landed_since_s = None
 
     def _faults(self) -> None:
-        f = self.sim.faults
-        if (
-            f.pilot_takeover_at_s is not None
-            and not self._pilot_done
-            and self.time_s >= f.pilot_takeover_at_s
-        ):
-            self._pilot_done = True
+        if self.faults.pilot_takes_over(self.time_s):
             self._set_mode(Px4Mode.POSCTL, "pilot took over (fault)")
 
     def link_down(self) -> bool:
-        f = self.sim.faults
-        if self._link_down_until_s is not None and self.time_s < self._link_down_until_s:
-            return True
-        return f.link_drop_at_s is not None and (
-            f.link_drop_at_s <= self.time_s < f.link_drop_at_s + f.link_drop_for_s
-        )
+        return self.faults.link_down(self.time_s)
 
     # ------------------------------------------------------------------ fault hooks (tests, demos)
     def inject_pilot_takeover(self) -> None:
         """A pilot flips the mode switch to position mode now."""
-        self._pilot_done = True
+        self.faults.inject_pilot_takeover()
         self._set_mode(Px4Mode.POSCTL, "pilot took over")
 
     def inject_link_drop(self, for_s: float) -> None:
         """The radio goes silent both ways for ``for_s`` seconds from now."""
-        self._link_down_until_s = self.time_s + for_s
+        self.faults.inject_link_drop(self.time_s, for_s)
         self._log(f"link down for {for_s:.1f} s")

@@ -107,7 +107,9 @@ class BuiltInAutopilot:
         m = self.mission
         assert m.sim is not None
         fake = self.fake
-        return SimCameraSource(m, fake.camera_view, lambda: fake.sim_time_s, clock, m.sim.seed)
+        return SimCameraSource(
+            m, fake.camera_view, lambda: fake.sim_time_s, clock, m.sim.seed, fake.px4.faults
+        )
 
     def truth_view(self) -> CameraView | None:
         return self.fake.camera_view()
