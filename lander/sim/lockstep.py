@@ -176,10 +176,10 @@ def run_landing(
         ):
             break
 
-    result = _judge(seed, world, pipeline, aborted_before_touchdown, released, frames, detections, ticks)
-    result.autopilot_modes = [(t, mode.name, why) for t, mode, why in autopilot.mode_changes]
-    result.disarmed = not autopilot.armed
-    return result
+    run = _judge(seed, world, pipeline, aborted_before_touchdown, released, frames, detections, ticks)
+    run.autopilot_modes = [(t, mode.name, why) for t, mode, why in autopilot.mode_changes]
+    run.disarmed = not autopilot.armed
+    return run
 
 
 def _judge(
