@@ -43,9 +43,8 @@ def _pct(values: list[float], q: float) -> str:
 def _lockstep(autopilot: str, overrides: dict[str, object], seeds: int) -> list[dict[str, Any]]:
     import yaml
 
-    from lander.config import load_mission
+    from lander.config import load_mission, merge_dotted
     from lander.sim.campaign import run_seeds
-    from lander.sim.sitl import merge_dotted
 
     path = MISSIONS[autopilot]
     raw = yaml.safe_load(path.read_text())

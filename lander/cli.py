@@ -1,4 +1,5 @@
-"""The `lander` command line: config check/schema, pad, detect, sim, fly, sim-vehicle."""
+"""The `lander` command line: config check/schema, pad, detect, sim, campaign, replay, plot, fly,
+sim-vehicle."""
 
 from __future__ import annotations
 
@@ -105,49 +106,9 @@ def cmd_detect(args: argparse.Namespace) -> int:
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
-    from lander.sim.campaign import run_seeds, summarize
+    from lander.campaign.command import cmd_sim as run
 
-    mission = _load(args.config)
-    if mission.sim is None:
-        _err(f"{args.config} has no `sim:` section: nothing to simulate")
-        return EXIT_BAD_INPUT
-    if args.seeds < 1:
-        _err("--seeds must be at least 1")
-        return EXIT_BAD_INPUT
-    if mission.sim.faults.link_drop_at_s is not None:
-        _err(
-            f"{args.config}: sim.faults.link_drop_at_s needs a MAVLink link; the lockstep simulator "
-            "has none: fly it with `lander fly`"
-        )
-        return EXIT_BAD_INPUT
-    seeds = list(range(mission.sim.seed, mission.sim.seed + args.seeds))
-    tty = sys.stderr.isatty() and not args.json
-
-    def progress(done: int, total: int) -> None:
-        if tty:
-            bar = "#" * int(30 * done / total)
-            print(f"\r[{bar:<30}] {done}/{total}", end="" if done < total else "\n", file=sys.stderr)
-
-    results = run_seeds(mission, seeds, jobs=args.jobs, progress=progress, record_dir=args.record)
-    summary = summarize(results)
-    if args.json:
-        print(json.dumps({"runs": [r.as_json() for r in results], "summary": summary}))
-        return 0
-    print(f"mission {mission.name}: {summary['landed']}/{summary['runs']} landed")
-    for r in results:
-        extra = ""
-        if r.touchdown_error_m is not None:
-            extra = f", error {r.touchdown_error_m:.3f} m"
-        if r.time_to_land_s is not None:
-            extra += f", {r.time_to_land_s:.1f} s from first detection"
-        print(f"  seed {r.seed}: {r.outcome}{extra}, retries {r.retries}")
-    t, e = summary["time_to_land_s"], summary["touchdown_error_m"]
-    if t["p50"] is not None:
-        print(
-            f"time to land p50 {t['p50']:.1f} s, p95 {t['p95']:.1f} s; "
-            f"touchdown error p50 {e['p50']:.3f} m, p95 {e['p95']:.3f} m"
-        )
-    return 0
+    return run(args)
 
 
 def cmd_fly(args: argparse.Namespace) -> int:
@@ -303,8 +264,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", type=int, default=1)
     p.add_argument("--jobs", type=int, default=1, help="parallel processes")
     p.add_argument("--json", action="store_true")
-    p.add_argument("--record", metavar="DIR", help="record each seed's run to DIR/<mission>-seed<N>.mcap")
+    p.add_argument(
+        "--record", metavar="DIR", help="record each seed's run to DIR/<mission>-<cell>-seed<N>.mcap"
+    )
     p.set_defaults(func=cmd_sim)
+
+    from lander.campaign.command import add_parsers as add_campaign_parsers
+
+    add_campaign_parsers(sub)
 
     p = sub.add_parser("replay", help="replay a flight log through the pipeline and report divergence")
     p.add_argument("log")

@@ -7,6 +7,7 @@ file and inlined by :func:`load_mission` before validation, so the models themse
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -661,7 +662,7 @@ def _dotted(loc: Sequence[str | int]) -> str:
 
 
 def _validate(
-    model: type[_Model], data: Any, node: yaml.Node | None, file: str, prefix: Sequence[str | int] = ()
+    model: type[BaseModel], data: Any, node: yaml.Node | None, file: str, prefix: Sequence[str | int] = ()
 ) -> Any:
     try:
         return model.model_validate(data)
@@ -755,10 +756,47 @@ def load_mission(path: str | Path) -> MissionConfig:
     """Load and validate a mission file; raise :class:`ConfigError` listing every problem."""
     p = Path(path)
     data, node = _read_yaml(p, "mission file")
+    return mission_from_data(data, p, node)
+
+
+def merge_dotted(base: dict[str, object], dotted: dict[str, object]) -> dict[str, object]:
+    """``base`` with dotted keys (``sim.ugv.speed_mps``) set, nested dicts copied, not shared."""
+    out = dict(base)
+    for key, value in dotted.items():
+        node = out
+        parts = key.split(".")
+        for part in parts[:-1]:
+            child = node.get(part)
+            child = dict(child) if isinstance(child, dict) else {}
+            node[part] = child
+            node = child
+        node[parts[-1]] = value
+    return out
+
+
+def read_yaml(path: str | Path, what: str) -> tuple[Any, yaml.Node | None]:
+    """A YAML file's data and its node tree (for line numbers); :class:`ConfigError` if unreadable."""
+    return _read_yaml(Path(path), what)
+
+
+def line_of(node: yaml.Node | None, loc: Sequence[str | int]) -> int | None:
+    """The line (1-based) of the value at ``loc`` in a node tree from :func:`read_yaml`."""
+    return _line_of(node, loc)
+
+
+def validate_model(model: type[BaseModel], data: Any, node: yaml.Node | None, file: str) -> Any:
+    """Validate ``data`` as ``model``; :class:`ConfigError` with each problem's line."""
+    return _validate(model, data, node, file)
+
+
+def mission_from_data(data: Any, path: str | Path, node: yaml.Node | None = None) -> MissionConfig:
+    """Validate a mission's data as read from ``path`` (files it names are relative to it)."""
+    p = Path(path)
     if data is None:
         data = {}
     if not isinstance(data, dict):
         raise ConfigError([ConfigIssue("", 1, "a mission file must be a mapping of sections", str(p))])
+    data = copy.deepcopy(data)
     base = p.parent
     issues: list[ConfigIssue] = []
     pad = data.get("pad")

@@ -24,6 +24,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
+from lander.config import merge_dotted
+
 AutopilotKind = Literal["px4", "ardupilot"]
 _ENV = {"px4": "PX4_SITL", "ardupilot": "ARDUPILOT_SITL"}
 _PX4_READY = "Ready for takeoff"  # PX4's console line once it can arm
@@ -242,21 +244,6 @@ class SitlAutopilot:
 
     def __exit__(self, *exc: object) -> None:
         self.stop()
-
-
-def merge_dotted(base: dict[str, object], dotted: dict[str, object]) -> dict[str, object]:
-    """``base`` with dotted keys (``sim.ugv.speed_mps``) set, nested dicts copied, not shared."""
-    out = dict(base)
-    for key, value in dotted.items():
-        node = out
-        parts = key.split(".")
-        for part in parts[:-1]:
-            child = node.get(part)
-            child = dict(child) if isinstance(child, dict) else {}
-            node[part] = child
-            node = child
-        node[parts[-1]] = value
-    return out
 
 
 def fly(
