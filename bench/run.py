@@ -229,11 +229,63 @@ def bench_live_recording() -> None:
     )
 
 
+def bench_campaign_executors(runs: int = 8) -> None:
+    """Runs per minute of each executor on this machine's cores, and each one's cost per run
+    against the same runs in a plain loop (one worker, so the ratio is the executor's overhead)."""
+    import tempfile
+
+    from lander.campaign.executors import LocalExecutor, RayExecutor
+    from lander.campaign.runner import run_campaign
+    from lander.campaign.spec import load_campaign
+
+    root = Path(__file__).resolve().parents[1]
+    with tempfile.TemporaryDirectory() as tmp:
+        spec = Path(tmp) / "bench.yaml"
+        spec.write_text(
+            f"name: bench\nmissions: [{root / 'missions/thesis_stationary_9.yaml'}]\nseeds: {runs}\n"
+        )
+        campaign = load_campaign(spec)
+        mission = campaign.cells[0].mission
+        run_landing(mission, 99)  # scenery and kernels, as every worker has them before its first run
+
+        t0 = time.perf_counter()
+        for seed in campaign.seeds:
+            run_landing(mission, seed)
+        plain_s = time.perf_counter() - t0
+        print(f"campaign: {runs} landings in a plain loop, one core: {60 * runs / plain_s:.1f} runs/min")
+
+        executors = [
+            ("local, 1 process", LocalExecutor(jobs=1), 1),
+            ("local, 2 processes", LocalExecutor(jobs=2), 2),
+        ]
+        try:
+            import ray  # noqa: F401
+
+            executors += [
+                ("ray, 1 CPU", RayExecutor("local", jobs=1), 1),
+                ("ray, 2 CPUs", RayExecutor("local", jobs=2), 2),
+            ]
+        except ImportError:
+            print("campaign: ray not installed (pip install 'lander[ray]'): no Ray figures")
+        for i, (name, executor, workers) in enumerate(executors):
+            t0 = time.perf_counter()
+            run_campaign(campaign, Path(tmp) / f"out{i}", executor, quiet=True)
+            wall_s = time.perf_counter() - t0
+            print(
+                f"campaign: {name}: {60 * runs / wall_s:.1f} runs/min; per run and worker "
+                f"{wall_s * workers / plain_s:.3f}x the plain loop (start-up included)"
+            )
+
+
 def main() -> int:
     cv2.setNumThreads(1)
+    if "campaign" in sys.argv:
+        bench_campaign_executors()
+        return 0
     bench_pose_overhead()
     bench_sim_speed()
     bench_recording()
+    bench_campaign_executors()
     if "--quick" not in sys.argv:
         bench_live_recording()
     return 0

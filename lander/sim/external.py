@@ -70,6 +70,7 @@ class ExternalWorld:
         self.touchdown_clock_s: float | None = None  # when, on the app's clock
         self.last_view: CameraView | None = None  # the latest view rendered from truth (recorded)
         self._ground_shift_d_m: float | None = None
+        self._previous_velocity: np.ndarray | None = None  # of the last truth sample judged
 
     def time_s(self) -> float:
         return self._clock.now_s() - self._t0_s
@@ -96,7 +97,13 @@ class ExternalWorld:
         feet_d = float(position_ned_m[2]) + self._leg_m
         if feet_d < surface_d - _AIRBORNE_M:
             self._airborne = True
+        previous, self._previous_velocity = self._previous_velocity, velocity_ned_mps.copy()
         if self._airborne and self.touchdown is None and feet_d >= surface_d - _CONTACT_TOLERANCE_M:
+            # Truth is sampled (30-60 Hz): at 1.2 m/s the last sample above the surface can be 4 cm
+            # up and the first one below it already stopped by the simulator's ground, which knows
+            # no robot under it.  Then the velocity it met the surface with is the one before.
+            if previous is not None and velocity_ned_mps[2] < 0.5 * previous[2]:
+                velocity_ned_mps = previous
             self.touchdown = contact(self._robot.time_s, self._robot, position_ned_m, velocity_ned_mps)
             self.touchdown_clock_s = self._clock.now_s()
             log.info(
