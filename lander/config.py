@@ -265,11 +265,21 @@ class PidConfig(_Model):
     """Per-axis PID on the horizontal position error; output is a velocity (m/s)."""
 
     kp_per_s: NonNegFloat = 1.6
-    ki_per_s2: NonNegFloat = 0.0  # the autopilot's velocity loop integrates (wind); ours fought turns
+    # Only a steady offset near the pad is integrated (the zone and rate below): the autopilot's
+    # velocity lag in a turn left 0.18 m on a 1 m/s circle on PX4 SITL, too far to commit.
+    ki_per_s2: NonNegFloat = 0.6
     kd: Annotated[
         float, Field(ge=0.0, allow_inf_nan=False, description="dimensionless ((m/s) per (m/s))")
     ] = 0.1
     integral_limit_mps: NonNegFloat = 1.0
+    integral_zone_m: PositiveFloat = Field(
+        0.3,
+        description="integrate only while the horizontal error is within this (a steady offset close "
+        "over the pad, e.g. the lag in a turn; never the approach)",
+    )
+    integral_max_error_rate_mps: PositiveFloat = Field(
+        0.1, description="and only while the error changes slower than this (a steady offset, not a closing)"
+    )
     output_limit_mps: PositiveFloat = 4.0
 
 

@@ -49,7 +49,11 @@ class HorizontalPid:
         c = self._cfg
         p = (c.kp_per_s * error_m[0], c.kp_per_s * error_m[1])
         d = (c.kd * error_rate_mps[0], c.kd * error_rate_mps[1])
-        trial = [self.integral[k] + c.ki_per_s2 * error_m[k] * dt_s for k in range(2)]
+        inside = math.hypot(error_m[0], error_m[1]) <= c.integral_zone_m and (
+            math.hypot(error_rate_mps[0], error_rate_mps[1]) <= c.integral_max_error_rate_mps
+        )
+        gain = c.ki_per_s2 if inside else 0.0
+        trial = [self.integral[k] + gain * error_m[k] * dt_s for k in range(2)]
         lim = c.integral_limit_mps
         trial = [clamp(v, -lim, lim) for v in trial]
         ox, oy, sat = limit_norm(p[0] + d[0] + trial[0], p[1] + d[1] + trial[1], c.output_limit_mps)
