@@ -44,9 +44,13 @@ typecheck: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python bench/run.py
 
-# Every mission in missions/, 20 seeds each: the success statistics reported on issues.
+# Every shipped mission, 20 seeds each (campaigns/shipped.yaml), into runs/campaign-<revision>:
+# resumable, then its report.  Compare two: lander campaign compare runs/campaign-A runs/campaign-B
+CAMPAIGN ?= campaigns/shipped.yaml
+CAMPAIGN_OUT ?= runs/campaign-$(shell git rev-parse --short HEAD 2>/dev/null || echo local)
 campaign: $(STAMP)
-	$(BIN)/python bench/campaign.py --seeds 20
+	$(BIN)/lander campaign run $(CAMPAIGN) --out $(CAMPAIGN_OUT)
+	$(BIN)/lander campaign report $(CAMPAIGN_OUT)
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache

@@ -41,19 +41,25 @@ def _pct(values: list[float], q: float) -> str:
 
 
 def _lockstep(autopilot: str, overrides: dict[str, object], seeds: int) -> list[dict[str, Any]]:
+    """The same scenario in the lockstep simulator: the mission with the fake autopilot built in."""
+    import tempfile
+
     import yaml
 
-    from lander.config import load_mission, merge_dotted
-    from lander.sim.campaign import run_seeds
+    from lander.campaign.executors import LocalExecutor
+    from lander.campaign.runner import run_in_memory
+    from lander.campaign.spec import load_campaign
 
-    path = MISSIONS[autopilot]
-    raw = yaml.safe_load(path.read_text())
-    raw["pad"] = str((path.parent / raw["pad"]).resolve())
-    merged = merge_dotted(raw, {**overrides, "sim.vehicle": "internal"})
-    tmp = Path("/tmp") / f"lander-sitl-table-{autopilot}.yaml"
-    tmp.write_text(yaml.safe_dump(merged))
-    mission = load_mission(tmp)
-    return [r.as_json() for r in run_seeds(mission, list(range(seeds)), jobs=2)]
+    spec = {
+        "name": "sitl-table-lockstep",
+        "missions": [str(MISSIONS[autopilot])],
+        "seeds": seeds,
+        "set": {**overrides, "sim.vehicle": "internal"},
+    }
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "spec.yaml"
+        path.write_text(yaml.safe_dump(spec))
+        return run_in_memory(load_campaign(path), LocalExecutor(jobs=2))
 
 
 def _row(name: str, runs: list[dict[str, Any]]) -> str:

@@ -265,20 +265,18 @@ class PidConfig(_Model):
     """Per-axis PID on the horizontal position error; output is a velocity (m/s)."""
 
     kp_per_s: NonNegFloat = 1.6
-    # Only a steady offset near the pad is integrated (the zone and rate below): the autopilot's
-    # velocity lag in a turn left 0.18 m on a 1 m/s circle on PX4 SITL, too far to commit.
+    # Only a steady offset low over the pad is integrated (the zone below, and
+    # controller.integrate_below_height_m): the autopilot's velocity lag in a turn left 0.2-0.3 m
+    # on a 1 m/s circle on PX4 SITL, too far off to commit, hovering until the pad was lost.
     ki_per_s2: NonNegFloat = 0.6
     kd: Annotated[
         float, Field(ge=0.0, allow_inf_nan=False, description="dimensionless ((m/s) per (m/s))")
     ] = 0.1
     integral_limit_mps: NonNegFloat = 1.0
     integral_zone_m: PositiveFloat = Field(
-        0.3,
-        description="integrate only while the horizontal error is within this (a steady offset close "
+        0.4,
+        description="integrate only while the horizontal error is within this (a steady offset "
         "over the pad, e.g. the lag in a turn; never the approach)",
-    )
-    integral_max_error_rate_mps: PositiveFloat = Field(
-        0.1, description="and only while the error changes slower than this (a steady offset, not a closing)"
     )
     output_limit_mps: PositiveFloat = 4.0
 
@@ -304,6 +302,9 @@ class ControllerConfig(_Model):
     )
     pad_accel_deadband_mps2: NonNegFloat = Field(
         0.3, description="estimated pad acceleration below this is treated as noise (soft dead band)"
+    )
+    integrate_below_height_m: NonNegFloat = Field(
+        1.5, description="the position PID integrates only below this height over the pad (see its ki)"
     )
     descent_speed_far_mps: Annotated[float, Field(gt=0.0, le=5.0)] = 0.8
     descent_speed_near_mps: Annotated[float, Field(gt=0.0, le=5.0)] = 1.1

@@ -354,6 +354,8 @@ class LandingPipeline:
         else:
             vertical = self._vertical(t, phase, pos, est, height, err_h)
             weight = self.filter.feedforward_weight(est.velocity_std_at_fix_mps)
+            # integral action only low over the pad, where a steady offset keeps it from committing
+            low = height is not None and height <= c.integrate_below_height_m
             out = ctrl.track(
                 nav,
                 vel,
@@ -364,6 +366,7 @@ class LandingPipeline:
                 vertical[1],
                 weight,
                 est.acceleration_ned_mps2,
+                integrate=low and phase in (Phase.TRACK, Phase.DESCEND, Phase.COMMIT),
             )
         return Setpoint(out.velocity_ned_mps, yaw), Command.NONE, out
 

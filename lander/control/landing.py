@@ -158,6 +158,7 @@ class LandingController:
         gate: DescentGate | None = None,
         feedforward_weight: float = 1.0,
         pad_accel_mps2: Vec | None = None,
+        integrate: bool = False,
     ) -> ControlOutput:
         """Follow the pad horizontally (aiming ahead by the lead time); vertical speed given.
 
@@ -185,7 +186,7 @@ class LandingController:
             vehicle_ned_m, vehicle_velocity_mps, pad_ned_m, pad_velocity_mps, self.cfg.lead_time_s
         )
         rel_v = pad_velocity_mps - vehicle_velocity_mps
-        terms = self.pid.step((float(e[0]), float(e[1])), (float(rel_v[0]), float(rel_v[1])), dt_s)
+        terms = self.pid.step((float(e[0]), float(e[1])), (float(rel_v[0]), float(rel_v[1])), dt_s, integrate)
         ff = (float(pad_velocity_mps[0]), float(pad_velocity_mps[1]))
         # The position term too waits for the pad's velocity: on a fresh track of a pad driving
         # towards the vehicle, full gain lunges at where it was seen, then must reverse, and the

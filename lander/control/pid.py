@@ -44,15 +44,17 @@ class HorizontalPid:
         self.integral = [0.0, 0.0]
 
     def step(
-        self, error_m: tuple[float, float], error_rate_mps: tuple[float, float], dt_s: float
+        self,
+        error_m: tuple[float, float],
+        error_rate_mps: tuple[float, float],
+        dt_s: float,
+        integrate: bool = True,
     ) -> PidTerms:
         c = self._cfg
         p = (c.kp_per_s * error_m[0], c.kp_per_s * error_m[1])
         d = (c.kd * error_rate_mps[0], c.kd * error_rate_mps[1])
-        inside = math.hypot(error_m[0], error_m[1]) <= c.integral_zone_m and (
-            math.hypot(error_rate_mps[0], error_rate_mps[1]) <= c.integral_max_error_rate_mps
-        )
-        gain = c.ki_per_s2 if inside else 0.0
+        inside = math.hypot(error_m[0], error_m[1]) <= c.integral_zone_m
+        gain = c.ki_per_s2 if inside and integrate else 0.0
         trial = [self.integral[k] + gain * error_m[k] * dt_s for k in range(2)]
         lim = c.integral_limit_mps
         trial = [clamp(v, -lim, lim) for v in trial]
