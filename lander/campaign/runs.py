@@ -152,14 +152,9 @@ def _fly(mission: MissionConfig, seed: int, record_dir: str | None, cell: str) -
         finally:
             recorder.close_sync()
     last = result.transitions[-1] if result.transitions else None
-    return {
-        "outcome": result.outcome,
-        "time_to_land_s": result.time_to_land_s,
-        "touchdown_error_m": result.touchdown_error_m,
-        "touchdown_rel_speed_mps": list(result.touchdown_rel_speed_mps)
-        if result.touchdown_rel_speed_mps
-        else None,
-        "retries": result.retries,
+    record = result.as_json()
+    del record["seed"]  # the caller's record has it
+    return record | {
         "last_transition": None
         if last is None
         else {
