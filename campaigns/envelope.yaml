@@ -1,19 +1,25 @@
 # Where does it stop landing?  Robot speed × path × frame drops × steady crosswind, 10 seeds a
-# cell: 6 × 3 × 3 × 3 = 162 cells, 1620 runs (about 70 CPU-minutes; an hour on 2 cores, minutes
-# on a Ray cluster).  The report's heat maps are success rate over speed × frame drops and
-# speed × wind, other keys pooled.
+# cell: 6 × 3 × 3 × 3 = 162 cells, 1620 runs (a few CPU-hours at the high speeds, which fly
+# until their timeout; minutes on a Ray cluster).  The report's heat maps are success rate over
+# speed × frame drops and speed × wind, the other keys pooled.
 #   lander campaign run campaigns/envelope.yaml --out runs/envelope [--executor ray --ray-address auto]
 #   lander campaign report runs/envelope
 name: envelope
-description: Robot speed × path × frame drops × crosswind from the thesis's straight-line mission (start 5 m behind the search point), 10 seeds a cell.
+description: >-
+  Robot speed × path × frame drops × steady crosswind, from the thesis's straight-line mission
+  (robot starting 5 m behind the search point; the circle from hard_circle_2mps), 10 seeds a cell.
 missions:
   - ../missions/thesis_moving_1mps.yaml
 seeds: 10
 set:
   fsm.geofence_radius_m: 250.0     # a fast robot is chased far
-  sim.timeout_s: 150.0
+  sim.timeout_s: 120.0
+cases:
+  - {name: straight, set: {sim.ugv.path: straight}}
+  - name: circle                   # radius 4 m about a centre 2.8 m from the search point
+    set: {sim.ugv.path: circle, sim.ugv.start_ned_m: [-2.0, -2.0], sim.ugv.heading_deg: 45.0, sim.ugv.circle_radius_m: 4.0}
+  - {name: stop_and_go, set: {sim.ugv.path: stop_and_go, sim.ugv.stop_go_period_s: 6.0}}
 grid:
-  sim.ugv.speed_mps: [0.0, 1.0, 2.0, 3.0, 5.0, 7.0]
-  sim.ugv.path: [straight, circle, stop_and_go]
+  sim.ugv.speed_mps: [0.5, 1.0, 2.0, 3.0, 5.0, 7.0]
   sim.faults.frame_drop_prob: [0.0, 0.3, 0.6]
   sim.wind.mean_ned_mps: [[0.0, 0.0, 0.0], [0.0, 3.0, 0.0], [0.0, 6.0, 0.0]]
