@@ -3,7 +3,6 @@ raises, and a comparison that tells a regression from noise."""
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import socket
@@ -213,7 +212,7 @@ def test_a_run_that_raises_is_recorded_and_the_rest_complete(
 
 
 def test_a_campaign_directory_belongs_to_one_spec(small: tuple[Path, Path], tmp_path: Path) -> None:
-    spec, local = small
+    _, local = small
     other = _write(tmp_path / "other.yaml", SMALL.replace("seeds: 2", "seeds: 3"))
     assert main(["campaign", "run", str(other), "--out", str(local)]) == 2
 
@@ -228,24 +227,36 @@ def test_report_draws_its_plots_and_tables(small: tuple[Path, Path], tmp_path: P
         assert f"]({image})" in text
 
 
-def test_compare_flags_a_weakened_controller_and_not_noise(tmp_path: Path) -> None:
-    base = f"name: cmp\nmissions: [{MISSION}]\nseeds: 6\n"
+def test_compare_flags_a_weakened_controller(small: tuple[Path, Path], tmp_path: Path) -> None:
+    """Against the small campaign's own cells and seeds (two runs of the same code finding
+    nothing is `test_ray_gives_the_same_runs_as_local`)."""
+    _, base_dir = small
     # no lead, no acceleration feed-forward, no shortfall made up: it lands, but worse and later
-    weak = base + (
+    weak = SMALL + (
         "set: {controller.lead_time_s: 0.0, controller.accel_feedforward_s: 0.0, "
         "controller.compensate_shortfall: false}\n"
     )
-    base_dir, weak_dir = tmp_path / "base", tmp_path / "weak"
-    run_campaign(
-        load_campaign(_write(tmp_path / "base.yaml", base)), base_dir, LocalExecutor(jobs=2), quiet=True
-    )
+    weak_dir = tmp_path / "weak"
     run_campaign(
         load_campaign(_write(tmp_path / "weak.yaml", weak)), weak_dir, LocalExecutor(jobs=2), quiet=True
     )
     result = compare(base_dir, weak_dir)
+    assert result.matched_runs == 4
     flagged = {t.metric for t in result.regressions}
     assert "touchdown_error_m" in flagged, [t.detail for t in result.tests]
     assert main(["campaign", "compare", str(base_dir), str(weak_dir)]) == 1
     # the other way round it is an improvement, and the gate passes
     assert main(["campaign", "compare", str(weak_dir), str(base_dir)]) == 0
-    assert json.loads((base_dir / "campaign.json").read_text())["spec"]["name"] == "cmp"
+
+
+def test_a_missing_or_damaged_directory_is_a_clear_message(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["campaign", "report", str(tmp_path / "nowhere")]) == 2
+    assert "not a campaign directory" in capsys.readouterr().err
+    damaged = tmp_path / "damaged"
+    damaged.mkdir()
+    (damaged / "campaign.json").write_text('{"spec": {"name": "x"}, "cells": []}')
+    (damaged / "runs.jsonl").write_text('{"cell": "a", "seed": 0}\nnot json at all\n')
+    assert main(["campaign", "compare", str(damaged), str(damaged)]) == 2
+    assert "runs.jsonl:2: not a JSON record" in capsys.readouterr().err
