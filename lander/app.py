@@ -261,7 +261,7 @@ class Flight:
             async with asyncio.TaskGroup() as group:
                 if self.sim is not None:
                     await self.sim.start()
-                    helpers.append(group.create_task(self._guard("simulator", self._run_sim(self.sim))))
+                    helpers.append(group.create_task(self._guard("simulator", self.sim.run())))
                 helpers.append(group.create_task(self._guard("lag monitor", self._monitor_lag())))
                 try:
                     outcome, code, message = await self._fly(group, helpers)
@@ -296,10 +296,6 @@ class Flight:
         except Exception as exc:
             raise _TaskDied(f"{name} failed: {exc!r}") from exc
         raise _TaskDied(f"{name} stopped unexpectedly")
-
-    async def _run_sim(self, sim: SimHarness) -> None:
-        await sim.run()
-        await asyncio.Event().wait()  # a world with no task of its own: nothing ended
 
     async def _fly(
         self, group: asyncio.TaskGroup, helpers: list[asyncio.Task[None]]

@@ -14,6 +14,7 @@ flight owns neither: it asks for a URL, a camera, the truth to record and the to
 
 from __future__ import annotations
 
+import asyncio
 from typing import Protocol
 
 import structlog
@@ -42,7 +43,7 @@ class SimHarness(Protocol):
         ...
 
     async def run(self) -> None:
-        """The world's own task, until cancelled (returns at once if it has none)."""
+        """The world's own task, until cancelled: returning means the world stopped."""
         ...
 
     async def attach(self, vehicle: Vehicle) -> None:
@@ -145,7 +146,7 @@ class VirtualRobot:
         return None
 
     async def run(self) -> None:
-        return None
+        await asyncio.Event().wait()  # no task of its own: the robot moves on the flight's clock
 
     async def attach(self, vehicle: Vehicle) -> None:
         await vehicle.request_truth(self.mission.camera.frame_rate_hz * 2)
