@@ -1,6 +1,6 @@
 # Every shipped simulated mission, 20 seeds each: what `make campaign` runs.
 name: shipped
-description: Every shipped mission with a lockstep scenario (the thesis experiments, the hard missions, the two quick-start missions), 20 seeds each.
+description: Every shipped mission with a `sim:` scenario (the thesis experiments, the hard missions, the quick-start and the SITL missions with the fake autopilot built in), 20 seeds each.
 missions:
   - ../missions/sim-stationary.yaml
   - ../missions/sim-moving-1ms.yaml
@@ -23,4 +23,6 @@ missions:
   - ../missions/hard_stop_and_go_2mps.yaml
   - ../missions/hard_straight_3mps.yaml
   - ../missions/hard_straight_5mps.yaml
+  - ../missions/px4-sitl-virtual-camera.yaml        # its scenario with the fake built in
+  - ../missions/ardupilot-sitl-virtual-camera.yaml
 seeds: 20
