@@ -229,51 +229,54 @@ def bench_live_recording() -> None:
     )
 
 
-def bench_campaign_executors(runs: int = 8) -> None:
+def bench_campaign_executors(runs: int = 12) -> None:
     """Runs per minute of each executor on this machine's cores, and each one's cost per run
-    against the same runs in a plain loop (one worker, so the ratio is the executor's overhead)."""
+    against the same runs in a plain loop: start-up (pool, Ray, shipping the cells, loading the
+    kernels) apart, and steady state (first result to last) per run and worker."""
     import tempfile
 
     from lander.campaign.executors import LocalExecutor, RayExecutor
-    from lander.campaign.runner import run_campaign
+    from lander.campaign.runs import CellRef
     from lander.campaign.spec import load_campaign
 
     root = Path(__file__).resolve().parents[1]
     with tempfile.TemporaryDirectory() as tmp:
         spec = Path(tmp) / "bench.yaml"
-        spec.write_text(
-            f"name: bench\nmissions: [{root / 'missions/thesis_stationary_9.yaml'}]\nseeds: {runs}\n"
-        )
+        mission_file = root / "missions/thesis_stationary_9.yaml"
+        spec.write_text(f"name: bench\nmissions: [{mission_file}]\nseeds: {runs}\n")
         campaign = load_campaign(spec)
         mission = campaign.cells[0].mission
+        cells = [CellRef.of(c) for c in campaign.cells]
+        tasks = [(0, seed) for seed in campaign.seeds]
         run_landing(mission, 99)  # scenery and kernels, as every worker has them before its first run
 
-        t0 = time.perf_counter()
-        for seed in campaign.seeds:
-            run_landing(mission, seed)
-        plain_s = time.perf_counter() - t0
-        print(f"campaign: {runs} landings in a plain loop, one core: {60 * runs / plain_s:.1f} runs/min")
+        def plain() -> float:
+            t0 = time.perf_counter()
+            for seed in campaign.seeds:
+                run_landing(mission, seed)
+            return (time.perf_counter() - t0) / runs
 
-        executors = [
-            ("local, 1 process", LocalExecutor(jobs=1), 1),
-            ("local, 2 processes", LocalExecutor(jobs=2), 2),
-        ]
+        executors = [("local, 1 process", lambda: LocalExecutor(jobs=1), 1)]
+        executors.append(("local, 2 processes", lambda: LocalExecutor(jobs=2), 2))
         try:
             import ray  # noqa: F401
 
-            executors += [
-                ("ray, 1 CPU", RayExecutor("local", jobs=1), 1),
-                ("ray, 2 CPUs", RayExecutor("local", jobs=2), 2),
-            ]
+            executors.append(("ray, 1 CPU", lambda: RayExecutor("local", jobs=1), 1))
+            executors.append(("ray, 2 CPUs", lambda: RayExecutor("local", jobs=2), 2))
         except ImportError:
             print("campaign: ray not installed (pip install 'lander[ray]'): no Ray figures")
-        for i, (name, executor, workers) in enumerate(executors):
+        for name, make, workers in executors:
+            plain_s = plain()  # measured beside each executor: the machine drifts
             t0 = time.perf_counter()
-            run_campaign(campaign, Path(tmp) / f"out{i}", executor, quiet=True)
-            wall_s = time.perf_counter() - t0
+            stamps = [time.perf_counter() for _ in make().run(cells, tasks)]
+            total_s = stamps[-1] - t0
+            steady_s = (stamps[-1] - stamps[0]) / (len(stamps) - 1)  # per result, all workers busy
+            first_s = stamps[0] - t0
             print(
-                f"campaign: {name}: {60 * runs / wall_s:.1f} runs/min; per run and worker "
-                f"{wall_s * workers / plain_s:.3f}x the plain loop (start-up included)"
+                f"campaign: {name}: {60 * runs / total_s:.1f} runs/min with start-up, "
+                f"{60 / steady_s:.1f} steady (plain loop {60 / plain_s:.1f} on one core); "
+                f"per run and worker {steady_s * workers / plain_s:.3f}x the plain loop; "
+                f"first result after {first_s:.1f} s (one run {plain_s:.1f} s)"
             )
 
 
