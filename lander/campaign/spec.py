@@ -207,15 +207,15 @@ def _variations(spec: CampaignSpec) -> list[Overrides]:
 
 
 def _line_for(spec_node: yaml.Node | None, key: str, spec: CampaignSpec, case: Case | None) -> int | None:
-    """The spec line that set ``key`` (the grid, the sample, a case or `set`)."""
-    for section in ("grid", "sample", "set"):
-        where: list[str | int] = [section, key] if section != "sample" else ["sample", "keys", key]
-        if (section == "grid" and key in spec.grid) or (section == "set" and key in spec.set):
-            return line_of(spec_node, where)
-        if section == "sample" and spec.sample is not None and key in spec.sample.keys:
-            return line_of(spec_node, where)
-    if case is not None:
+    """The spec line that set ``key``, in the order that wins: the grid or sample, the case, `set`."""
+    if key in spec.grid:
+        return line_of(spec_node, ["grid", key])
+    if spec.sample is not None and key in spec.sample.keys:
+        return line_of(spec_node, ["sample", "keys", key])
+    if case is not None and key in case.set:
         return line_of(spec_node, ["cases", spec.cases.index(case), "set", key])
+    if key in spec.set:
+        return line_of(spec_node, ["set", key])
     return None
 
 
