@@ -1,16 +1,17 @@
-# Where does it stop landing?  Robot speed × path × frame drops × steady crosswind, 10 seeds a
-# cell: 6 × 3 × 3 × 3 = 162 cells, 1620 runs (a few CPU-hours at the high speeds, which fly
-# until their timeout; minutes on a Ray cluster).  The report's heat maps are success rate over
-# speed × frame drops and speed × wind, the other keys pooled.
+# Where does it stop landing?  Robot speed × path × frame drops × steady crosswind, 20 seeds a
+# cell: 6 × 3 × 3 × 3 = 162 cells, 3240 runs (a few CPU-hours: the high speeds fly until their
+# timeout; minutes on a Ray cluster).  Runs go seed-major: stopped early, every cell has about
+# as many seeds as the others, and running it again resumes.  The report's heat maps are
+# success rate over speed × frame drops and speed × wind, the other keys pooled.
 #   lander campaign run campaigns/envelope.yaml --out runs/envelope [--executor ray --ray-address auto]
 #   lander campaign report runs/envelope
 name: envelope
 description: >-
   Robot speed × path × frame drops × steady crosswind, from the thesis's straight-line mission
-  (robot starting 5 m behind the search point; the circle from hard_circle_2mps), 10 seeds a cell.
+  (robot starting 5 m behind the search point; the circle from hard_circle_2mps), 20 seeds a cell.
 missions:
   - ../missions/thesis_moving_1mps.yaml
-seeds: 10
+seeds: 20
 set:
   fsm.geofence_radius_m: 250.0     # a fast robot is chased far
   sim.timeout_s: 120.0

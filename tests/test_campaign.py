@@ -3,7 +3,9 @@ raises, and a comparison that tells a regression from noise."""
 
 from __future__ import annotations
 
+import json
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -211,10 +213,21 @@ def test_a_run_that_raises_is_recorded_and_the_rest_complete(
     assert stats.cells[0].outcomes == {"landed": 1, "error": 1}
 
 
-def test_a_campaign_directory_belongs_to_one_spec(small: tuple[Path, Path], tmp_path: Path) -> None:
+def test_a_campaign_directory_holds_one_set_of_cells_whose_seeds_may_grow(
+    small: tuple[Path, Path], tmp_path: Path
+) -> None:
     _, local = small
-    other = _write(tmp_path / "other.yaml", SMALL.replace("seeds: 2", "seeds: 3"))
+    other = _write(tmp_path / "other.yaml", SMALL.replace("[0.5, 1.0]", "[0.5, 2.0]"))
     assert main(["campaign", "run", str(other), "--out", str(local)]) == 2
+    fewer = _write(tmp_path / "fewer.yaml", SMALL.replace("seeds: 2", "seeds: 1"))
+    assert main(["campaign", "run", str(fewer), "--out", str(local)]) == 2
+    grown = tmp_path / "grown"
+    shutil.copytree(local, grown)
+    more = _write(tmp_path / "more.yaml", SMALL.replace("seeds: 2", "seeds: 3"))
+    result = run_campaign(load_campaign(more), grown, LocalExecutor(jobs=2), quiet=True)
+    assert (result.skipped, result.ran) == (4, 2)  # only seed 2 of each cell is new
+    assert sorted(r["seed"] for r in read_runs(grown)) == [0, 0, 1, 1, 2, 2]
+    assert json.loads((grown / "campaign.json").read_text())["seeds"] == [0, 1, 2]
 
 
 def test_report_draws_its_plots_and_tables(small: tuple[Path, Path], tmp_path: Path) -> None:

@@ -147,11 +147,18 @@ class Campaign:
         text = json.dumps(self.spec.model_dump(mode="json"), sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
+    @property
+    def cells_hash(self) -> str:
+        """What the cells fly (ids and resolved missions): a results directory holds one such set;
+        its seeds may grow."""
+        return cells_hash([(c.id, c.mission_hash) for c in self.cells])
+
     def resolved(self) -> dict[str, Any]:
         """Everything needed to see what each cell flew (written beside the results)."""
         return {
             "spec": self.spec.model_dump(mode="json"),
             "spec_hash": self.spec_hash,
+            "cells_hash": self.cells_hash,
             "seeds": self.seeds,
             "cells": [
                 {
@@ -166,6 +173,10 @@ class Campaign:
                 for c in self.cells
             ],
         }
+
+
+def cells_hash(cells: list[tuple[str, str]]) -> str:
+    return hashlib.sha256(json.dumps(cells).encode()).hexdigest()[:16]
 
 
 def _short(value: Any) -> str:

@@ -3,7 +3,8 @@
 Each record is written as one line and flushed to disk when its run finishes, so a campaign killed
 at any instant loses at most the runs in flight, and a line cut short by the kill is dropped (and
 cut off the file) when the directory is opened again.  The directory belongs to one spec: opening
-it with another is refused, as mixing them would make neither's statistics true.
+it with other cells is refused, as mixing them would make neither's statistics true; the same
+cells with more seeds extend it.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from typing import Any
 
 import structlog
 
-from lander.campaign.spec import Campaign
+from lander.campaign.spec import Campaign, cells_hash
 
 log = structlog.get_logger("lander.campaign")
 
@@ -67,23 +68,41 @@ class RunStore:
         resolved = directory / RESOLVED
         if resolved.exists():
             stored = read_campaign(directory)
-            if stored.get("spec_hash") != campaign.spec_hash:
+            stored_cells = cells_hash([(c["id"], c["mission_hash"]) for c in stored.get("cells", [])])
+            name = stored.get("spec", {}).get("name")
+            if stored_cells != campaign.cells_hash:
                 raise StoreError(
-                    f"{directory} holds another campaign ({stored.get('spec', {}).get('name')!r}, "
-                    f"spec {stored.get('spec_hash')}); this spec is {campaign.spec_hash}: "
-                    "use a new --out directory"
+                    f"{directory} holds another campaign ({name!r}: its cells differ from this "
+                    "spec's): use a new --out directory"
                 )
+            missing = sorted(set(stored.get("seeds", [])) - set(campaign.seeds))
+            if missing:
+                raise StoreError(
+                    f"{directory} holds the seeds {missing[:5]}{'…' if len(missing) > 5 else ''} that "
+                    "this spec does not: a campaign's seeds may grow, never shrink"
+                )
+            if stored.get("spec_hash") != campaign.spec_hash:
+                log.info(
+                    "the same cells with more seeds: extending the campaign",
+                    seeds_before=len(stored.get("seeds", [])),
+                    seeds_now=len(campaign.seeds),
+                )
+                self._describe(campaign)
         else:
-            tmp = resolved.with_suffix(".tmp")
-            tmp.write_text(json.dumps(campaign.resolved(), indent=1))
-            tmp.replace(resolved)
-            if campaign.path.is_file():
-                shutil.copyfile(campaign.path, directory / SPEC_COPY)
+            self._describe(campaign)
         self.done: dict[tuple[str, int], dict[str, Any]] = {}
         self._repair()
         for record in read_runs(directory) if self.path.exists() else []:
             self.done[(record["cell"], int(record["seed"]))] = record
         self._file = self.path.open("ab")
+
+    def _describe(self, campaign: Campaign) -> None:
+        resolved = self.directory / RESOLVED
+        tmp = resolved.with_suffix(".tmp")
+        tmp.write_text(json.dumps(campaign.resolved(), indent=1))
+        tmp.replace(resolved)
+        if campaign.path.is_file():
+            shutil.copyfile(campaign.path, self.directory / SPEC_COPY)
 
     def _repair(self) -> None:
         """Cut a line torn by a kill, so the next record starts on a line of its own."""
