@@ -132,8 +132,9 @@ def test_statistics_against_known_values() -> None:
 @pytest.fixture(scope="module")
 def ray_cluster() -> Iterator[str]:
     """A local two-CPU Ray cluster, started as a user would (`ray start --head`)."""
-    pytest.importorskip("ray", reason="the ray extra is part of the dev install")
+    # the dev install has the ray extra: a missing Ray fails here, it is never skipped
     ray_bin = Path(sys.executable).with_name("ray")
+    assert ray_bin.exists(), "Ray is missing: the dev install (make test) includes lander[ray]"
     with socket.socket() as probe:  # a TCP port nothing holds (Ray's GCS)
         probe.bind(("127.0.0.1", 0))
         port = probe.getsockname()[1]
