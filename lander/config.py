@@ -339,6 +339,59 @@ class AbortAction(StrEnum):
     HOLD = "hold"
 
 
+class GuardConfig(_Model):
+    """Hysteresis and dwell of the state machine's guards (lander/fsm.py, ``Guards``)."""
+
+    aligned_dwell_s: NonNegFloat = Field(
+        0.1, description="inside the descent cone this long before descending, seconds"
+    )
+    misaligned_cone_ratio: Annotated[float, Field(ge=1.0, le=10.0)] = Field(
+        1.6, description="stop descending only outside this multiple of the descent cone (hysteresis)"
+    )
+    misaligned_dwell_s: NonNegFloat = Field(
+        0.2, description="outside that widened cone this long before returning to track, seconds"
+    )
+    lost_after_s: PositiveFloat = Field(
+        0.4,
+        description="no accepted detection for this long: the pad is lost, seconds (at least "
+        "fsm.fresh_fix_max_age_s; between the two the fix is neither fresh nor lost)",
+    )
+    commit_dwell_s: NonNegFloat = Field(
+        0.0, description="commit conditions held this long before committing, seconds"
+    )
+    go_around_after_s: PositiveFloat = Field(
+        1.5, description="below the commit height yet unable to commit this long: go around, seconds"
+    )
+
+
+class SearchPattern(StrEnum):
+    NONE = "none"  # hover at the waypoint (the thesis)
+    EXPANDING_SQUARE = "expanding_square"
+    SPIRAL = "spiral"
+
+
+class SearchConfig(_Model):
+    """How the pad is looked for around the search waypoint (lander/control/search.py)."""
+
+    pattern: SearchPattern = Field(
+        SearchPattern.EXPANDING_SQUARE,
+        description="the path flown at the search waypoint while no pad is seen",
+    )
+    track_overlap: Annotated[float, Field(ge=0.0, lt=0.9)] = Field(
+        0.3, description="share of the camera's ground footprint that neighbouring tracks overlap"
+    )
+    speed_mps: Annotated[float, Field(gt=0.0, le=15.0)] = Field(
+        2.0, description="speed along the pattern, m/s"
+    )
+    dwell_at_waypoint_s: NonNegFloat = Field(
+        1.0, description="look from the search waypoint this long before flying the pattern, seconds"
+    )
+    max_radius_m: PositiveFloat = Field(
+        30.0,
+        description="the pattern stays this close to the waypoint (and inside the geofence), metres",
+    )
+
+
 class FsmConfig(_Model):
     search_altitude_m: Annotated[float, Field(gt=0.5, le=120.0)] = 6.0
     search_waypoint_ned_m: Vec2 = (0.0, 0.0)
@@ -369,11 +422,19 @@ class FsmConfig(_Model):
         15.0, description="after touchdown, hand over to the autopilot's land if it has not disarmed by then"
     )
     go_around_climb_m: PositiveFloat = 1.0
+    guards: GuardConfig = Field(default_factory=GuardConfig)
+    search: SearchConfig = Field(default_factory=SearchConfig)
     lost_min_height_m: NonNegFloat = Field(
         1.0,
         description="with the pad out of view, hold no lower than this over its last estimate: the "
         "autopilot's altitude can be decimetres off (PX4 SITL: 0.2 m), and one hold sank onto the ground",
     )
+
+    @model_validator(mode="after")
+    def _consistent(self) -> FsmConfig:
+        if self.guards.lost_after_s < self.fresh_fix_max_age_s:
+            raise ValueError("guards.lost_after_s must be at least fresh_fix_max_age_s")
+        return self
 
 
 # ---------------------------------------------------------------------------------------------

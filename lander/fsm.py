@@ -1,14 +1,17 @@
 """The landing state machine: one enum of phases, one enum of events, one transition table.
 
-The guards (which events hold now) live in :func:`events_for`, in priority order; the table says
-where each (phase, event) leads, and every transition is recorded with its reason.  Pairs missing
-from the table are ignored: an event only matters in the phases that list it.
+The guards (which events hold now, with every threshold, hysteresis band and dwell) live in
+:class:`Guards`, in priority order; the table says where each (phase, event) leads, and every
+transition is recorded with its reason.  Pairs missing from the table are ignored: an event only
+matters in the phases that list it.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import StrEnum
+
+from lander.config import ControllerConfig, FsmConfig
 
 
 class Phase(StrEnum):
@@ -121,101 +124,175 @@ class Transition:
 
 @dataclass(frozen=True, slots=True)
 class Observations:
-    """What the guards look at, computed by the pipeline each tick."""
+    """What the guards look at, measured by the pipeline each tick: quantities, not verdicts.
+
+    Every threshold, hysteresis band and dwell is applied in :class:`Guards`, nowhere else.
+    A quantity is ``None`` when it cannot be known (no pad estimate yet, not climbing).
+    """
 
     time_s: float
-    offboard_lost: bool
-    battery_low: bool
-    outside_geofence: bool
-    mission_timed_out: bool
+    offboard_lost: bool  # the flight mode left offboard after lander had it
     landed: bool  # the autopilot's land detector
     contact: bool  # our own: commanded down near the pad, no longer descending
     armed: bool
-    altitude_reached: bool
-    at_waypoint: bool
-    fix_fresh: bool  # an accepted detection within fresh_fix_max_age_s
-    prediction_valid: bool  # the filter still predicts (within lost_timeout_s)
-    aligned: bool  # inside the descent cone
-    misaligned: bool  # outside the cone with hysteresis
-    commit_ok: bool  # below the commit height, inside the commit radius, predicted miss on the pad
-    miss_predicted: bool  # below the commit height but not aligned for too long
-    climb_done: bool
-    retries_exhausted: bool
-    search_timed_out: bool
-    disarm_delay_done: bool
-    disarm_timed_out: bool = False
+    battery_fraction: float
+    distance_from_home_m: float  # horizontal
+    altitude_m: float  # above home
+    mission_elapsed_s: float
+    search_altitude_error_m: float  # |altitude - search altitude|
+    waypoint_distance_m: float  # horizontal, to the search waypoint
+    fix_age_s: float | None  # since the capture of the last accepted detection
+    prediction_age_s: float | None  # age of the filter's prediction (None: no estimate)
+    height_m: float | None = None  # over the pad
+    lead_error_m: float | None = None  # horizontal pad - vehicle, both one lead time ahead
+    error_now_m: float | None = None  # horizontal pad - vehicle, now
+    predicted_miss_m: float | None = None  # at touchdown, descending at the commit speed
+    touchdown_speed_mps: float | None = None  # horizontal, relative to the pad, at touchdown
+    climb_remaining_m: float | None = None  # to the climb's target (reacquire, go-around)
 
 
-def events_for(phase: Phase, obs: Observations) -> list[tuple[Event, str]]:
-    """Every event that holds now, most urgent first, each with a human reason."""
-    out: list[tuple[Event, str]] = []
-    if obs.offboard_lost:
-        out.append((Event.PILOT_TAKEOVER, "flight mode left offboard: the pilot has control"))
-    if obs.landed and phase in AIRBORNE:
-        out.append((Event.TOUCHED_DOWN, "vehicle reports it is on the ground"))
-    elif obs.contact and phase in AIRBORNE:
-        out.append((Event.TOUCHED_DOWN, "ground contact: commanded down, no longer descending"))
-    if obs.battery_low:
-        out.append((Event.BATTERY_LOW, "battery below the abort threshold"))
-    if obs.outside_geofence:
-        out.append((Event.GEOFENCE, "outside the geofence"))
-    if obs.mission_timed_out:
-        out.append((Event.MISSION_TIMEOUT, "mission time limit reached"))
-    if not obs.armed and phase is Phase.DISARM:
-        out.append((Event.DISARMED, "vehicle disarmed"))
-    if obs.disarm_timed_out:
-        out.append((Event.DISARM_TIMEOUT, "the autopilot refused to disarm: its own land takes over"))
-    if obs.disarm_delay_done:
-        out.append((Event.DISARM_DELAY_DONE, "settled on the pad"))
-    if obs.retries_exhausted:
-        out.append((Event.RETRIES_EXHAUSTED, "no retries left"))
-    if obs.commit_ok:
-        out.append((Event.COMMIT_OK, "aligned below the commit height, predicted touchdown on the pad"))
-    if obs.miss_predicted:
-        out.append((Event.MISS_PREDICTED, "below the commit height but would miss the pad"))
-    if obs.fix_fresh:
-        out.append((Event.PAD_TRACKED, "pad detected"))
-        if obs.aligned:
-            out.append((Event.ALIGNED, "inside the descent cone"))
-        if obs.misaligned:
-            out.append((Event.MISALIGNED, "outside the descent cone"))
-    else:
-        out.append((Event.FIX_STALE, "no fresh detection"))
-        if not obs.prediction_valid:
-            out.append((Event.PREDICTION_EXPIRED, "target prediction expired"))
-    if obs.altitude_reached:
-        out.append((Event.AT_ALTITUDE, "search altitude reached"))
-    if obs.at_waypoint:
-        out.append((Event.AT_WAYPOINT, "at the search waypoint"))
-    if obs.climb_done:
-        out.append((Event.CLIMB_DONE, "climb finished"))
-    if obs.search_timed_out:
-        out.append((Event.SEARCH_TIMEOUT, "no pad found within the search time"))
-    return out
+class Guards:
+    """The one guard function: which events hold now, with hysteresis and dwell.
+
+    It keeps, per condition, when the condition began to hold (reset at every phase change, since
+    a condition means something only in the phase that tests it).  ``time_s`` comes in with the
+    observations; nothing here reads a clock.
+    """
+
+    def __init__(self, fsm: FsmConfig, controller: ControllerConfig) -> None:
+        self.fsm = fsm
+        self.controller = controller
+        self._since: dict[str, float] = {}
+
+    def reset(self) -> None:
+        self._since.clear()
+
+    def _held(self, name: str, condition: bool, now_s: float, dwell_s: float) -> bool:
+        """``condition`` has held continuously for ``dwell_s``."""
+        if not condition:
+            self._since.pop(name, None)
+            return False
+        began = self._since.setdefault(name, now_s)
+        return now_s - began >= dwell_s - 1e-9
+
+    def cone_m(self, height_m: float) -> float:
+        """Horizontal error allowed for descending: the commit radius at the commit height,
+        widening above."""
+        c = self.controller
+        above = max(height_m - c.commit_height_m, 0.0)
+        return max(c.descent_cone_min_m, c.commit_radius_m + c.descent_cone_ratio * above)
+
+    def fix_fresh(self, fix_age_s: float | None) -> bool:
+        """Descend only on a detection this recent."""
+        return fix_age_s is not None and fix_age_s <= self.fsm.fresh_fix_max_age_s
+
+    def events(
+        self, phase: Phase, obs: Observations, time_in_phase_s: float, retries: int
+    ) -> list[tuple[Event, str]]:
+        """Every event that holds now, most urgent first, each with a human reason."""
+        f, c, g = self.fsm, self.controller, self.fsm.guards
+        now = obs.time_s
+        out: list[tuple[Event, str]] = []
+        if obs.offboard_lost:
+            out.append((Event.PILOT_TAKEOVER, "flight mode left offboard: the pilot has control"))
+        if obs.landed and phase in AIRBORNE:
+            out.append((Event.TOUCHED_DOWN, "vehicle reports it is on the ground"))
+        elif obs.contact and phase in AIRBORNE:
+            out.append((Event.TOUCHED_DOWN, "ground contact: commanded down, no longer descending"))
+        if obs.battery_fraction < f.battery_abort_fraction:
+            out.append((Event.BATTERY_LOW, "battery below the abort threshold"))
+        if obs.distance_from_home_m > f.geofence_radius_m or obs.altitude_m > f.geofence_max_altitude_m:
+            out.append((Event.GEOFENCE, "outside the geofence"))
+        if obs.mission_elapsed_s > f.mission_timeout_s:
+            out.append((Event.MISSION_TIMEOUT, "mission time limit reached"))
+        if not obs.armed and phase is Phase.DISARM:
+            out.append((Event.DISARMED, "vehicle disarmed"))
+        if phase is Phase.DISARM and time_in_phase_s >= f.disarm_timeout_s:
+            out.append((Event.DISARM_TIMEOUT, "the autopilot refused to disarm: its own land takes over"))
+        if phase is Phase.TOUCHDOWN and time_in_phase_s >= f.disarm_delay_s:
+            out.append((Event.DISARM_DELAY_DONE, "settled on the pad"))
+
+        fresh = self.fix_fresh(obs.fix_age_s)
+        lost = obs.fix_age_s is None or obs.fix_age_s > g.lost_after_s
+        prediction_valid = obs.prediction_age_s is not None and obs.prediction_age_s <= f.lost_timeout_s
+        commit_ok = miss_predicted = aligned = misaligned = False
+        if obs.height_m is not None and obs.lead_error_m is not None:
+            cone = self.cone_m(obs.height_m)
+            aligned = self._held("aligned", fresh and obs.lead_error_m <= cone, now, g.aligned_dwell_s)
+            misaligned = self._held(
+                "misaligned", obs.lead_error_m > g.misaligned_cone_ratio * cone, now, g.misaligned_dwell_s
+            )
+            low = phase is Phase.DESCEND and obs.height_m <= c.commit_height_m
+            can_commit = (
+                low
+                and fresh
+                and obs.error_now_m is not None
+                and obs.error_now_m <= c.commit_radius_m
+                and obs.predicted_miss_m is not None
+                and obs.predicted_miss_m <= c.pad_radius_m
+                and obs.touchdown_speed_mps is not None
+                and obs.touchdown_speed_mps <= c.max_touchdown_speed_mps
+            )
+            commit_ok = self._held("commit", can_commit, now, g.commit_dwell_s)
+            miss_predicted = self._held("miss", low and not can_commit, now, g.go_around_after_s)
+        out_of_retries = retries >= f.max_retries
+        if out_of_retries and (
+            (phase is Phase.LOST and not prediction_valid) or (phase is Phase.DESCEND and miss_predicted)
+        ):
+            out.append((Event.RETRIES_EXHAUSTED, "no retries left"))
+        if commit_ok:
+            out.append((Event.COMMIT_OK, "aligned below the commit height, predicted touchdown on the pad"))
+        if miss_predicted:
+            out.append((Event.MISS_PREDICTED, "below the commit height but would miss the pad"))
+        if fresh:
+            out.append((Event.PAD_TRACKED, "pad detected"))
+            if aligned:
+                out.append((Event.ALIGNED, "inside the descent cone"))
+            if misaligned:
+                out.append((Event.MISALIGNED, "outside the descent cone"))
+        elif lost:
+            out.append((Event.FIX_STALE, "no fresh detection"))
+            if not prediction_valid:
+                out.append((Event.PREDICTION_EXPIRED, "target prediction expired"))
+        if obs.search_altitude_error_m <= f.takeoff_tolerance_m:
+            out.append((Event.AT_ALTITUDE, "search altitude reached"))
+        if obs.waypoint_distance_m <= f.waypoint_radius_m:
+            out.append((Event.AT_WAYPOINT, "at the search waypoint"))
+        if obs.climb_remaining_m is not None and obs.climb_remaining_m <= f.takeoff_tolerance_m:
+            out.append((Event.CLIMB_DONE, "climb finished"))
+        if phase is Phase.SEARCH and time_in_phase_s > f.search_timeout_s:
+            out.append((Event.SEARCH_TIMEOUT, "no pad found within the search time"))
+        return out
 
 
 @dataclass
 class StateMachine:
     """Current phase, when it began, and the retry count; :meth:`step` applies one transition."""
 
+    guards: Guards
     phase: Phase = Phase.TAKEOFF
     entered_s: float = 0.0
     retries: int = 0
     history: list[Transition] = field(default_factory=list)
 
     def step(self, obs: Observations) -> Transition | None:
-        for event, reason in events_for(self.phase, obs):
+        events = self.guards.events(self.phase, obs, self.time_in_phase_s(obs.time_s), self.retries)
+        for event, reason in events:
             target = TRANSITIONS.get((self.phase, event))
             if target is None:
                 continue
             tr = Transition(obs.time_s, self.phase, target, event, reason)
             if target in (Phase.REACQUIRE, Phase.GO_AROUND):
                 self.retries += 1
-            self.phase = target
-            self.entered_s = obs.time_s
-            self.history.append(tr)
+            self._enter(tr)
             return tr
         return None
+
+    def _enter(self, tr: Transition) -> None:
+        self.phase = tr.target
+        self.entered_s = tr.time_s
+        self.history.append(tr)
+        self.guards.reset()
 
     def apply(self, event: Event, reason: str, time_s: float) -> Transition | None:
         """Take one event straight through the table (for events found outside the guards)."""
@@ -223,9 +300,7 @@ class StateMachine:
         if target is None:
             return None
         tr = Transition(time_s, self.phase, target, event, reason)
-        self.phase = target
-        self.entered_s = time_s
-        self.history.append(tr)
+        self._enter(tr)
         return tr
 
     def time_in_phase_s(self, now_s: float) -> float:

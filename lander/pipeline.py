@@ -18,7 +18,6 @@ from lander.control.landing import (
     ControlOutput,
     DescentGate,
     LandingController,
-    descent_cone_m,
     descent_speed_mps,
     predicted_miss_m,
     predicted_touchdown_speed_mps,
@@ -28,14 +27,12 @@ from lander.control.pid import clamp
 from lander.estimation.dead_reckoning import DeadReckoning
 from lander.estimation.target import PositionHistory, TargetEstimate, TargetFilter, UpdateResult
 from lander.frames import wrap_angle_rad
-from lander.fsm import AIRBORNE, Event, Observations, Phase, StateMachine, Transition
+from lander.fsm import AIRBORNE, Event, Guards, Observations, Phase, StateMachine, Transition
 from lander.perception.frame import FrameResult
 from lander.telemetry import Command, FlightMode, LandedState, Setpoint, Telemetry
 
 Vec = NDArray[np.float64]
 
-_MISALIGN_HYSTERESIS = 1.6
-_GO_AROUND_AFTER_S = 1.5
 _TOUCHDOWN_PUSH_MPS = 0.3
 _SUPPORTED_MAX_VERTICAL_MPS = 0.15
 
@@ -86,7 +83,7 @@ class LandingPipeline:
         self.dead_reckoning = DeadReckoning()
         self.controller = LandingController(mission.controller)
         self.contact = ContactDetector()
-        self.fsm = StateMachine(entered_s=start_time_s)
+        self.fsm = StateMachine(Guards(mission.fsm, mission.controller), entered_s=start_time_s)
         self.start_time_s = start_time_s
         self.last_time_s: float | None = None
         self.home_ned_m: Vec | None = None
@@ -95,15 +92,10 @@ class LandingPipeline:
         self.yaw_sp_deg: float | None = None
         self.last_fix_capture_s: float | None = None
         self.first_detection_s: float | None = None
-        self.low_misaligned_since_s: float | None = None
         self.seen_offboard = False
 
-    # ------------------------------------------------------------------ helpers
-    def _fix_fresh(self, now_s: float) -> bool:
-        cfg = self.mission.fsm
-        return (
-            self.last_fix_capture_s is not None and now_s - self.last_fix_capture_s <= cfg.fresh_fix_max_age_s
-        )
+    def _fix_age_s(self, now_s: float) -> float | None:
+        return None if self.last_fix_capture_s is None else now_s - self.last_fix_capture_s
 
     def step(self, inputs: TickInputs) -> TickOutput:
         t = inputs.time_s
@@ -177,87 +169,58 @@ class LandingPipeline:
     def _observe(
         self, t: float, tel: Telemetry, pos: Vec, nav: Vec, vel: Vec, est: TargetEstimate | None
     ) -> tuple[Observations, float | None, float | None, float | None]:
-        """``pos`` is the autopilot's position (absolute tasks), ``nav`` the dead-reckoned one the
+        """Measure what the guards judge (no thresholds here: they are all in ``fsm.Guards``).
+
+        ``pos`` is the autopilot's position (absolute tasks), ``nav`` the dead-reckoned one the
         pad estimate lives in (everything relative to the pad)."""
         m = self.mission
         c = m.controller
         phase = self.fsm.phase
-        fresh = self._fix_fresh(t)
         home = self.home_ned_m if self.home_ned_m is not None else pos
         search_d = -m.fsm.search_altitude_m
-        height = err_h = miss = None
-        aligned = misaligned = commit_ok = miss_predicted = False
+        height = err_h = miss = err_now = td_speed = None
         if est is not None:
             height = float(est.position_ned_m[2] - nav[2])
             e = relative_lead_m(nav, vel, est.position_ned_m, est.velocity_ned_mps, c.lead_time_s)
             err_h = float(math.hypot(e[0], e[1]))
-            cone = descent_cone_m(c, height)
-            aligned = err_h <= cone
-            misaligned = err_h > _MISALIGN_HYSTERESIS * cone
             rel_v = est.velocity_ned_mps - vel
             accel = est.acceleration_ned_mps2
             miss = predicted_miss_m(e, rel_v, height, c.commit_speed_mps, accel)
             td_speed = predicted_touchdown_speed_mps(rel_v, height, c.commit_speed_mps, accel)
             offset = est.position_ned_m - nav
             err_now = float(math.hypot(offset[0], offset[1]))
-            low = height <= c.commit_height_m
-            commit_ok = (
-                phase is Phase.DESCEND
-                and low
-                and fresh
-                and err_now <= c.commit_radius_m
-                and miss <= c.pad_radius_m
-                and td_speed <= c.max_touchdown_speed_mps
-            )
-            if phase is Phase.DESCEND and low and not commit_ok:
-                if self.low_misaligned_since_s is None:
-                    self.low_misaligned_since_s = t
-                miss_predicted = t - self.low_misaligned_since_s >= _GO_AROUND_AFTER_S
-            else:
-                self.low_misaligned_since_s = None
-        prediction_valid = est is not None and est.age_s <= m.fsm.lost_timeout_s
         descending_phase = phase in (Phase.COMMIT, Phase.DESCEND)
         contact = descending_phase and self.contact.step(
             t, self.controller.last_mps[2], float(vel[2]), height
         )
         if not descending_phase:
             self.contact.reset()
-        climb_done = False
+        climb_remaining = None
         if phase is Phase.REACQUIRE:
-            climb_done = pos[2] <= search_d + m.fsm.takeoff_tolerance_m
+            climb_remaining = float(pos[2] - search_d)
         elif phase is Phase.GO_AROUND and self.climb_target_d_m is not None:
-            climb_done = pos[2] <= self.climb_target_d_m + m.fsm.takeoff_tolerance_m
-        out_of_retries = self.fsm.retries >= m.fsm.max_retries
+            climb_remaining = float(pos[2] - self.climb_target_d_m)
         wp = m.fsm.search_waypoint_ned_m
         obs = Observations(
             time_s=t,
             offboard_lost=self.seen_offboard and tel.flight_mode is not FlightMode.OFFBOARD,
-            battery_low=tel.battery_fraction < m.fsm.battery_abort_fraction,
-            outside_geofence=(
-                math.hypot(pos[0] - home[0], pos[1] - home[1]) > m.fsm.geofence_radius_m
-                or -pos[2] > m.fsm.geofence_max_altitude_m
-            ),
-            mission_timed_out=t - self.start_time_s > m.fsm.mission_timeout_s,
             landed=tel.landed_state is LandedState.ON_GROUND,
             contact=contact,
             armed=tel.armed,
-            altitude_reached=abs(pos[2] - search_d) <= m.fsm.takeoff_tolerance_m,
-            at_waypoint=math.hypot(pos[0] - wp[0], pos[1] - wp[1]) <= m.fsm.waypoint_radius_m,
-            fix_fresh=fresh,
-            prediction_valid=prediction_valid,
-            aligned=aligned,
-            misaligned=misaligned,
-            commit_ok=commit_ok,
-            miss_predicted=miss_predicted,
-            climb_done=climb_done,
-            retries_exhausted=out_of_retries
-            and (
-                (phase is Phase.LOST and not prediction_valid) or (phase is Phase.DESCEND and miss_predicted)
-            ),
-            search_timed_out=phase is Phase.SEARCH and self.fsm.time_in_phase_s(t) > m.fsm.search_timeout_s,
-            disarm_delay_done=phase is Phase.TOUCHDOWN
-            and self.fsm.time_in_phase_s(t) >= m.fsm.disarm_delay_s,
-            disarm_timed_out=phase is Phase.DISARM and self.fsm.time_in_phase_s(t) >= m.fsm.disarm_timeout_s,
+            battery_fraction=tel.battery_fraction,
+            distance_from_home_m=math.hypot(pos[0] - home[0], pos[1] - home[1]),
+            altitude_m=-float(pos[2]),
+            mission_elapsed_s=t - self.start_time_s,
+            search_altitude_error_m=abs(float(pos[2]) - search_d),
+            waypoint_distance_m=math.hypot(pos[0] - wp[0], pos[1] - wp[1]),
+            fix_age_s=self._fix_age_s(t),
+            prediction_age_s=None if est is None else est.age_s,
+            height_m=height,
+            lead_error_m=err_h,
+            error_now_m=err_now,
+            predicted_miss_m=miss,
+            touchdown_speed_mps=td_speed,
+            climb_remaining_m=climb_remaining,
         )
         return obs, height, err_h, miss
 
@@ -273,8 +236,6 @@ class LandingPipeline:
             self.climb_target_d_m = float(pos[2]) - self.mission.fsm.go_around_climb_m
         if tr.target is Phase.REACQUIRE:
             self.climb_target_d_m = -self.mission.fsm.search_altitude_m
-        if tr.target is Phase.DESCEND:
-            self.low_misaligned_since_s = None
 
     def _yaw(self, dt: float, tel: Telemetry, est: TargetEstimate | None) -> float:
         c = self.mission.controller
@@ -393,8 +354,8 @@ class LandingPipeline:
             self.hold_d_m = target
             return ctrl.hold_altitude_mps(target - float(pos[2])), None
         if phase is Phase.DESCEND and height is not None and err_h is not None:
-            fresh = self._fix_fresh(t)
-            cone = descent_cone_m(c, height)
+            fresh = self.fsm.guards.fix_fresh(self._fix_age_s(t))
+            cone = self.fsm.guards.cone_m(height)
             aligned = err_h <= cone
             speed = 0.0
             if fresh and aligned and height > c.commit_height_m:

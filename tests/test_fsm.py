@@ -1,8 +1,13 @@
 from __future__ import annotations
 
+import math
 from collections import deque
 
-from lander.fsm import AIRBORNE, TERMINAL, TRANSITIONS, Event, Phase
+import numpy as np
+import pytest
+
+from lander.config import MissionConfig
+from lander.fsm import AIRBORNE, TERMINAL, TRANSITIONS, Event, Guards, Observations, Phase, StateMachine
 
 
 def _reachable(start: Phase) -> set[Phase]:
@@ -42,3 +47,121 @@ def test_descent_only_through_tracking() -> None:
     # COMMIT is entered only from DESCEND, and DESCEND only from TRACK
     assert {src for (src, _), dst in TRANSITIONS.items() if dst is Phase.COMMIT} == {Phase.DESCEND}
     assert {src for (src, _), dst in TRANSITIONS.items() if dst is Phase.DESCEND} == {Phase.TRACK}
+
+
+# ---------------------------------------------------------------- guards: hysteresis and dwell
+
+
+def _obs(t: float, **values: float | bool | None) -> Observations:
+    base: dict[str, float | bool | None] = dict(
+        time_s=t,
+        offboard_lost=False,
+        landed=False,
+        contact=False,
+        armed=True,
+        battery_fraction=1.0,
+        distance_from_home_m=0.0,
+        altitude_m=4.0,
+        mission_elapsed_s=t,
+        search_altitude_error_m=2.0,
+        waypoint_distance_m=5.0,
+        fix_age_s=0.02,
+        prediction_age_s=0.02,
+        height_m=4.0,
+        lead_error_m=0.0,
+        error_now_m=0.0,
+        predicted_miss_m=1.0,
+        touchdown_speed_mps=0.0,
+    )
+    base.update(values)
+    return Observations(**base)  # type: ignore[arg-type]
+
+
+def _machine(phase: Phase, mission: MissionConfig | None = None) -> StateMachine:
+    m = mission or MissionConfig()
+    return StateMachine(Guards(m.fsm, m.controller), phase=phase)
+
+
+def test_no_flip_flop_at_the_cone_edge() -> None:
+    """A lead error hovering at the descent cone's edge (noise ±20% of it, every tick for 30 s)
+    enters the descent once and never flips back: leaving needs 1.6× the cone for 0.2 s."""
+    sm = _machine(Phase.TRACK)
+    cone = sm.guards.cone_m(4.0)
+    rng = np.random.default_rng(0)
+    for i in range(900):
+        t = i / 30.0
+        sm.step(_obs(t, lead_error_m=cone * (1.0 + 0.2 * rng.standard_normal())))
+    pairs = [(tr.source, tr.target) for tr in sm.history]
+    assert pairs == [(Phase.TRACK, Phase.DESCEND)]
+
+
+def test_no_flip_flop_when_the_error_jumps_across_the_wide_cone() -> None:
+    """A noisy fast chase: the lead error jumps between inside the cone and outside the wide
+    cone on alternate ticks (without dwell this flipped track ↔ descend every tick)."""
+    sm = _machine(Phase.TRACK)
+    cone = sm.guards.cone_m(4.0)
+    for i in range(900):
+        sm.step(_obs(i / 30.0, lead_error_m=cone * (0.9 if i % 2 else 1.7)))
+    assert len(sm.history) <= 1
+
+
+def test_misaligned_needs_the_wide_cone_for_its_dwell() -> None:
+    m = MissionConfig()
+    g = m.fsm.guards
+    sm = _machine(Phase.DESCEND, m)
+    cone = sm.guards.cone_m(4.0)
+    wide = g.misaligned_cone_ratio * cone
+    # outside the wide cone for less than the dwell, then back: stays descending
+    t = 0.0
+    for _ in range(int(g.misaligned_dwell_s * 30) - 1):
+        assert sm.step(_obs(t, lead_error_m=1.05 * wide)) is None
+        t += 1 / 30
+    sm.step(_obs(t, lead_error_m=0.5 * cone))
+    assert sm.phase is Phase.DESCEND
+    # held outside for the dwell: back to track, after the dwell and not before
+    start = t = t + 1 / 30
+    tr = None
+    while tr is None and t < start + 2.0:
+        tr = sm.step(_obs(t, lead_error_m=1.05 * wide))
+        t += 1 / 30
+    assert tr is not None and tr.target is Phase.TRACK
+    assert tr.time_s - start == pytest.approx(g.misaligned_dwell_s, abs=1 / 30 + 1e-9)
+
+
+def test_aligned_needs_its_dwell_and_a_fresh_fix() -> None:
+    m = MissionConfig()
+    sm = _machine(Phase.TRACK, m)
+    # inside the cone, but the fix is stale-but-not-lost: neither descends nor goes lost
+    for i in range(30):
+        assert sm.step(_obs(i / 30, fix_age_s=0.3, lead_error_m=0.0)) is None
+    tr = None
+    t0 = 1.0
+    for i in range(30):
+        tr = tr or sm.step(_obs(t0 + i / 30, lead_error_m=0.0))
+    assert tr is not None and tr.target is Phase.DESCEND
+    assert tr.time_s - t0 == pytest.approx(m.fsm.guards.aligned_dwell_s, abs=1 / 30 + 1e-9)
+
+
+def test_lost_only_after_lost_after_s() -> None:
+    m = MissionConfig()
+    sm = _machine(Phase.TRACK, m)
+    g = m.fsm.guards
+    assert sm.step(_obs(0.0, fix_age_s=g.lost_after_s - 0.01, lead_error_m=10.0)) is None
+    tr = sm.step(_obs(0.1, fix_age_s=g.lost_after_s + 0.01, lead_error_m=10.0))
+    assert tr is not None and tr.target is Phase.LOST
+
+
+def test_go_around_after_its_dwell_low_and_unable_to_commit() -> None:
+    m = MissionConfig()
+    sm = _machine(Phase.DESCEND, m)
+    low = m.controller.commit_height_m - 0.1
+    dwell = m.fsm.guards.go_around_after_s
+    tr = None
+    t = 0.0
+    while tr is None and t < 5.0:
+        # aligned for the cone, but the predicted miss is off the pad
+        tr = sm.step(_obs(t, height_m=low, lead_error_m=0.05, error_now_m=0.05, predicted_miss_m=0.3))
+        t += 1 / 30
+    assert tr is not None and tr.target is Phase.GO_AROUND
+    assert tr.time_s == pytest.approx(dwell, abs=1 / 30 + 1e-9)
+    assert math.isclose(sm.retries, 1)

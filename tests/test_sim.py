@@ -73,7 +73,9 @@ def test_lost_target_predicts_then_climbs_and_researches() -> None:
     assert (Phase.LOST, Phase.REACQUIRE) in pairs
     lost = next(t for t in result.transitions if t.target is Phase.LOST and t.time_s >= 4.0)
     expired = next(t for t in result.transitions if t.target is Phase.REACQUIRE)
-    assert expired.time_s - lost.time_s == pytest.approx(base.fsm.lost_timeout_s, abs=0.3)
+    # lost once the last detection is guards.lost_after_s old; expired once it is lost_timeout_s old
+    expected_s = base.fsm.lost_timeout_s - base.fsm.guards.lost_after_s
+    assert expired.time_s - lost.time_s == pytest.approx(expected_s, abs=0.15)
     assert result.retries >= 1
     assert all(t.reason for t in result.transitions)
 

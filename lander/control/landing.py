@@ -39,12 +39,6 @@ class ControlOutput:
     gate: DescentGate | None
 
 
-def descent_cone_m(cfg: ControllerConfig, height_m: float) -> float:
-    """Horizontal error allowed for descending: the commit radius at the commit height, widening above."""
-    above = max(height_m - cfg.commit_height_m, 0.0)
-    return max(cfg.descent_cone_min_m, cfg.commit_radius_m + cfg.descent_cone_ratio * above)
-
-
 def descent_speed_mps(cfg: ControllerConfig, height_m: float, search_height_m: float) -> float:
     """Slow high up, faster close to the pad (the thesis's integral descent, as a plain law)."""
     span = max(search_height_m - cfg.commit_height_m, 1e-3)

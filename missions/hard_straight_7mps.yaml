@@ -1,0 +1,19 @@
+# Harder than the thesis: a straight line from (-10, 0) at 7 m/s.
+name: hard_straight_7mps
+pad: pads/thesis.yaml
+fsm:
+  search_altitude_m: 6.0
+  geofence_radius_m: 300.0  # at 7 m/s the chase covers ~150 m before touchdown
+  mission_timeout_s: 120.0
+controller:
+  max_horizontal_speed_mps: 12.0  # the robot's speed plus room to close on it
+sim:
+  seed: 0
+  timeout_s: 90.0
+  uav:
+    start_ned_m: [0.0, 0.0, -6.0]
+  ugv:
+    path: straight
+    start_ned_m: [-10.0, 0.0]
+    heading_deg: 0.0
+    speed_mps: 7.0
