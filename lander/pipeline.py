@@ -24,6 +24,7 @@ from lander.control.landing import (
     relative_lead_m,
 )
 from lander.control.pid import clamp
+from lander.control.search import SearchFollower, pattern_points
 from lander.estimation.dead_reckoning import DeadReckoning
 from lander.estimation.target import PositionHistory, TargetEstimate, TargetFilter, UpdateResult
 from lander.frames import wrap_angle_rad
@@ -57,6 +58,7 @@ class TickRecord:
     height_over_pad_m: float | None
     horizontal_error_m: float | None
     predicted_miss_m: float | None
+    search_target_ne_m: tuple[float, float] | None = None  # the search pattern's current point
 
 
 @dataclass(frozen=True, slots=True)
@@ -93,6 +95,8 @@ class LandingPipeline:
         self.last_fix_capture_s: float | None = None
         self.first_detection_s: float | None = None
         self.seen_offboard = False
+        self.search: SearchFollower | None = None  # the pattern, from entering SEARCH
+        self.search_target_ne_m: tuple[float, float] | None = None
 
     def _fix_age_s(self, now_s: float) -> float | None:
         return None if self.last_fix_capture_s is None else now_s - self.last_fix_capture_s
@@ -139,8 +143,11 @@ class LandingPipeline:
                 Event.PILOT_TAKEOVER, "flight mode left offboard (no position): the pilot has control", t
             )
 
+        self.search_target_ne_m = None
         setpoint, command, control = self._act(t, dt, tel, pos, nav, vel, est, pos_ok, height, err_h)
-        record = TickRecord(t, self.fsm.phase, obs, est, update, control, height, err_h, miss)
+        record = TickRecord(
+            t, self.fsm.phase, obs, est, update, control, height, err_h, miss, self.search_target_ne_m
+        )
         return TickOutput(t, setpoint, command, self.fsm.phase, transition, record)
 
     def _ingest(self, frame: FrameResult | None) -> UpdateResult | None:
@@ -232,6 +239,8 @@ class LandingPipeline:
             self.hold_d_m = float(pos[2]) - (floor - height_m)  # climb to the floor, then hold
         if tr.target is Phase.TRACK and tr.source not in (Phase.DESCEND, Phase.LOST):
             self.controller.reset(self.controller.last_mps)
+        if tr.target is Phase.SEARCH:
+            self.search = self._search_follower(pos)
         if tr.target is Phase.GO_AROUND:
             self.climb_target_d_m = float(pos[2]) - self.mission.fsm.go_around_climb_m
         if tr.target is Phase.REACQUIRE:
@@ -308,6 +317,11 @@ class LandingPipeline:
                 weight,
                 est.acceleration_ned_mps2,
             )
+        elif phase is Phase.SEARCH and self.search is not None and (
+            self.fsm.time_in_phase_s(t) >= m.fsm.search.dwell_at_waypoint_s
+        ):
+            n, e = self.search_target_ne_m = self.search.target((float(pos[0]), float(pos[1])))
+            out = ctrl.go_to(pos, np.array([n, e, search_d]), m.fsm.search.speed_mps, dt)
         elif phase in (Phase.GOTO_SEARCH, Phase.SEARCH):
             out = ctrl.go_to(pos, np.array([wp[0], wp[1], search_d]), c.max_horizontal_speed_mps / 2, dt)
         elif est is None:
@@ -330,6 +344,19 @@ class LandingPipeline:
                 integrate=low and phase in (Phase.TRACK, Phase.DESCEND, Phase.COMMIT),
             )
         return Setpoint(out.velocity_ned_mps, yaw), Command.NONE, out
+
+    def _search_follower(self, pos: Vec) -> SearchFollower:
+        f = self.mission.fsm
+        home = self.home_ned_m if self.home_ned_m is not None else pos
+        points = pattern_points(
+            f.search,
+            self.mission.camera.intrinsics,
+            f.search_altitude_m,
+            f.search_waypoint_ned_m,
+            (float(home[0]), float(home[1])),
+            f.geofence_radius_m,
+        )
+        return SearchFollower(points, reach_m=max(f.waypoint_radius_m, 0.5 * f.search.speed_mps))
 
     def _pursuing(self, est: TargetEstimate) -> bool:
         moving = float(np.hypot(est.velocity_ned_mps[0], est.velocity_ned_mps[1])) > 0.3

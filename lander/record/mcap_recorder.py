@@ -503,6 +503,7 @@ class McapRecorder:
             "height_over_pad_m": rec.height_over_pad_m,
             "horizontal_error_m": rec.horizontal_error_m,
             "predicted_miss_m": rec.predicted_miss_m,
+            "search_target_ne_m": None if rec.search_target_ne_m is None else list(rec.search_target_ne_m),
         }
         if c is not None:
             internals["velocity_ned_mps"] = list(c.velocity_ned_mps)

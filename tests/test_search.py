@@ -1,0 +1,119 @@
+"""The search pattern: its shape from the camera footprint, its bounds, and a flight that finds a
+pad out of view from the search point."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from lander.config import IntrinsicsConfig, SearchConfig, SearchPattern, load_mission
+from lander.control.search import SearchFollower, footprint_m, pattern_points, track_spacing_m
+from lander.fsm import Phase
+from lander.pipeline import TickInputs, TickOutput
+from lander.sim.lockstep import run_landing
+from lander.sim.world import World
+
+ROOT = Path(__file__).resolve().parents[1]
+CAMERA = IntrinsicsConfig(width_px=848, height_px=480, fx_px=615.0, fy_px=615.0, cx_px=424.0, cy_px=240.0)
+
+
+def test_footprint_and_spacing_follow_the_camera() -> None:
+    w, h = footprint_m(CAMERA, 6.0)
+    assert w == pytest.approx(6.0 * 848 / 615) and h == pytest.approx(6.0 * 480 / 615)
+    cfg = SearchConfig(track_overlap=0.25)
+    assert track_spacing_m(cfg, CAMERA, 6.0) == pytest.approx(h * 0.75)
+    # twice as high: tracks twice as far apart
+    assert track_spacing_m(cfg, CAMERA, 12.0) == pytest.approx(2 * h * 0.75)
+
+
+def test_expanding_square_grows_one_spacing_every_two_legs_and_stays_in_bounds() -> None:
+    cfg = SearchConfig(pattern=SearchPattern.EXPANDING_SQUARE, max_radius_m=15.0)
+    s = track_spacing_m(cfg, CAMERA, 6.0)
+    pts = pattern_points(cfg, CAMERA, 6.0, (0.0, 0.0), (0.0, 0.0), 100.0)
+    legs = [math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(pts, pts[1:], strict=False)]
+    for i, length in enumerate(legs[:-1]):  # the last leg is cut at the radius
+        assert length == pytest.approx(s * (i // 2 + 1))
+    assert max(max(abs(n), abs(e)) for n, e in pts) <= 15.0 + 1e-9
+    # every leg turns by 90°, clockwise seen from above (N, E, S, W)
+    headings = [math.atan2(b[1] - a[1], b[0] - a[0]) for a, b in zip(pts, pts[1:], strict=False)]
+    for h0, h1 in zip(headings, headings[1:], strict=False):
+        turn = math.degrees((h1 - h0 + math.pi) % (2 * math.pi) - math.pi)
+        assert turn == pytest.approx(90.0)
+
+
+def test_spiral_keeps_its_spacing_between_turns() -> None:
+    cfg = SearchConfig(pattern=SearchPattern.SPIRAL, max_radius_m=12.0)
+    s = track_spacing_m(cfg, CAMERA, 6.0)
+    pts = pattern_points(cfg, CAMERA, 6.0, (2.0, -1.0), (0.0, 0.0), 100.0)
+    radii = [math.hypot(n - 2.0, e + 1.0) for n, e in pts]
+    assert radii == sorted(radii) and radii[-1] <= 12.0
+    steps = [math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(pts, pts[1:], strict=False)]
+    assert max(steps) <= 0.6 * s
+
+
+def test_pattern_stays_inside_the_geofence() -> None:
+    cfg = SearchConfig(max_radius_m=40.0)
+    s = track_spacing_m(cfg, CAMERA, 6.0)
+    pts = pattern_points(cfg, CAMERA, 6.0, (5.0, 0.0), (0.0, 0.0), 20.0)
+    assert max(math.hypot(n, e) for n, e in pts) <= 20.0 - s + 1e-9
+
+
+def test_none_hovers_at_the_waypoint() -> None:
+    cfg = SearchConfig(pattern=SearchPattern.NONE)
+    assert pattern_points(cfg, CAMERA, 6.0, (3.0, 4.0), (0.0, 0.0), 50.0) == [(3.0, 4.0)]
+
+
+def test_follower_advances_in_order_and_repeats() -> None:
+    f = SearchFollower([(0.0, 0.0), (5.0, 0.0), (5.0, 5.0)], reach_m=0.5)
+    assert f.target((0.0, 0.0)) == (5.0, 0.0)
+    assert f.target((2.0, 0.0)) == (5.0, 0.0)
+    assert f.target((5.0, 0.2)) == (5.0, 5.0)
+    assert f.target((5.0, 5.0)) == (0.0, 0.0) and f.laps == 1
+
+
+def test_pad_out_of_view_is_found_by_the_pattern_and_landed_on() -> None:
+    """The pad is 12 m from the search point: invisible from there.  The drone waits out its
+    dwell at the waypoint, flies the pattern's points in order, sees the pad, and lands."""
+    mission = load_mission(ROOT / "missions/hard_search_12m.yaml")
+    targets: list[tuple[float, tuple[float, float]]] = []
+
+    def watch(inp: TickInputs, out: TickOutput, world: World) -> None:
+        if out.record.search_target_ne_m is not None:
+            targets.append((inp.time_s, out.record.search_target_ne_m))
+
+    result = run_landing(mission, seed=3, on_tick=watch)
+    assert result.outcome == "landed"
+    pairs = [(t.source, t.target) for t in result.transitions]
+    assert pairs[:3] == [
+        (Phase.TAKEOFF, Phase.GOTO_SEARCH),
+        (Phase.GOTO_SEARCH, Phase.SEARCH),
+        (Phase.SEARCH, Phase.TRACK),
+    ]
+    search_start = result.transitions[1].time_s
+    assert targets and targets[0][0] - search_start >= mission.fsm.search.dwell_at_waypoint_s - 1e-6
+    # the points were flown in the pattern's order, none skipped
+    f = mission.fsm
+    expected = pattern_points(
+        f.search,
+        mission.camera.intrinsics,
+        f.search_altitude_m,
+        f.search_waypoint_ned_m,
+        (0.0, 0.0),
+        f.geofence_radius_m,
+    )
+    flown = [p for i, (_, p) in enumerate(targets) if i == 0 or p != targets[i - 1][1]]
+    assert flown == expected[1 : 1 + len(flown)]
+    assert len(flown) >= 3  # it had to fly out to see the pad
+    assert result.first_detection_s is not None and result.first_detection_s < f.search_timeout_s
+
+
+def test_thesis_pattern_none_never_leaves_the_waypoint() -> None:
+    mission = load_mission(ROOT / "missions/hard_search_12m.yaml")
+    fsm = mission.fsm.model_copy(
+        update={"search": SearchConfig(pattern=SearchPattern.NONE), "search_timeout_s": 8.0}
+    )
+    result = run_landing(mission.model_copy(update={"fsm": fsm}), seed=0)
+    assert result.outcome == "aborted"
+    assert result.transitions[-1].reason == "no pad found within the search time"
