@@ -4,6 +4,7 @@ pad out of view from the search point."""
 from __future__ import annotations
 
 import math
+from itertools import pairwise
 from pathlib import Path
 
 import pytest
@@ -32,13 +33,13 @@ def test_expanding_square_grows_one_spacing_every_two_legs_and_stays_in_bounds()
     cfg = SearchConfig(pattern=SearchPattern.EXPANDING_SQUARE, max_radius_m=15.0)
     s = track_spacing_m(cfg, CAMERA, 6.0)
     pts = pattern_points(cfg, CAMERA, 6.0, (0.0, 0.0), (0.0, 0.0), 100.0)
-    legs = [math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(pts, pts[1:], strict=False)]
+    legs = [math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in pairwise(pts)]
     for i, length in enumerate(legs[:-1]):  # the last leg is cut at the radius
         assert length == pytest.approx(s * (i // 2 + 1))
     assert max(max(abs(n), abs(e)) for n, e in pts) <= 15.0 + 1e-9
     # every leg turns by 90°, clockwise seen from above (N, E, S, W)
-    headings = [math.atan2(b[1] - a[1], b[0] - a[0]) for a, b in zip(pts, pts[1:], strict=False)]
-    for h0, h1 in zip(headings, headings[1:], strict=False):
+    headings = [math.atan2(b[1] - a[1], b[0] - a[0]) for a, b in pairwise(pts)]
+    for h0, h1 in pairwise(headings):
         turn = math.degrees((h1 - h0 + math.pi) % (2 * math.pi) - math.pi)
         assert turn == pytest.approx(90.0)
 
@@ -49,7 +50,7 @@ def test_spiral_keeps_its_spacing_between_turns() -> None:
     pts = pattern_points(cfg, CAMERA, 6.0, (2.0, -1.0), (0.0, 0.0), 100.0)
     radii = [math.hypot(n - 2.0, e + 1.0) for n, e in pts]
     assert radii == sorted(radii) and radii[-1] <= 12.0
-    steps = [math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(pts, pts[1:], strict=False)]
+    steps = [math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in pairwise(pts)]
     assert max(steps) <= 0.6 * s
 
 
