@@ -238,7 +238,32 @@ class PerceptionConfig(_Model):
         return value
 
 
+class MotionModel(StrEnum):
+    CONSTANT_VELOCITY = "constant_velocity"
+    CONSTANT_ACCELERATION = "constant_acceleration"
+    SINGER = "singer"
+
+
 class EstimatorConfig(_Model):
+    models: list[MotionModel] = Field(
+        default_factory=lambda: [
+            MotionModel.CONSTANT_VELOCITY,
+            MotionModel.CONSTANT_ACCELERATION,
+            MotionModel.SINGER,
+        ],
+        min_length=1,
+        description="the interacting multiple model bank (estimation/models.py); one model is a plain "
+        "Kalman filter ([singer] is the estimator before the bank)",
+    )
+    model_sojourn_s: PositiveFloat = Field(
+        4.0, description="mean time the robot keeps one motion model before switching, seconds"
+    )
+    cv_accel_std_mps2: PositiveFloat = Field(
+        0.15, description="constant-velocity and constant-acceleration models: white acceleration"
+    )
+    ca_jerk_std_mps3: PositiveFloat = Field(
+        4.0, description="constant-acceleration model: white jerk (how fast braking starts)"
+    )
     process_accel_std_mps2: PositiveFloat = Field(0.5, description="unmodelled (white) acceleration")
     process_jerk_std_mps3: NonNegFloat = Field(1.5, description="how fast the pad's acceleration changes")
     accel_time_constant_s: PositiveFloat = Field(
@@ -303,11 +328,31 @@ class ControllerConfig(_Model):
     pad_accel_deadband_mps2: NonNegFloat = Field(
         0.3, description="estimated pad acceleration below this is treated as noise (soft dead band)"
     )
+    view_keeping: bool = Field(
+        True,
+        description="aim ahead of a moving pad by where the lean its speed needs points the body-fixed "
+        "camera (control/view.py), above the commit height",
+    )
+    keep_in_view: bool = Field(
+        True,
+        description="bound the velocity setpoint while following so that the lean it asks for keeps the "
+        "pad inside the camera's footprint (control/view.py)",
+    )
+    view_margin: Annotated[float, Field(gt=0.0, le=1.0)] = Field(
+        0.8, description="share of the footprint's half size the pad may use before the bound acts"
+    )
+    autopilot_velocity_gain_per_s: PositiveFloat = Field(
+        1.8,
+        description="the autopilot's velocity loop: acceleration per m/s of error (PX4 MPC_XY_VEL_P_ACC)",
+    )
     integrate_below_height_m: NonNegFloat = Field(
         1.5, description="the position PID integrates only below this height over the pad (see its ki)"
     )
     descent_speed_far_mps: Annotated[float, Field(gt=0.0, le=5.0)] = 0.8
     descent_speed_near_mps: Annotated[float, Field(gt=0.0, le=5.0)] = 1.1
+    descent_speed_high_mps: Annotated[float, Field(gt=0.0, le=5.0)] = Field(
+        1.5, description="descent above the search altitude (after a pursuit climb), m/s"
+    )
     descent_cone_ratio: Annotated[float, Field(gt=0.0, le=5.0)] = Field(
         0.35, description="horizontal error allowed per metre of height for descending"
     )
@@ -386,6 +431,14 @@ class SearchConfig(_Model):
     dwell_at_waypoint_s: NonNegFloat = Field(
         1.0, description="look from the search waypoint this long before flying the pattern, seconds"
     )
+    pursuit_climb_mps: NonNegFloat = Field(
+        1.0,
+        description="while searching along a lost pad's predicted track, climb this fast to widen the "
+        "camera's footprint as the prediction's drift grows, m/s",
+    )
+    pursuit_max_altitude_m: PositiveFloat = Field(
+        15.0, description="that climb stops here (and 1 m under the geofence's ceiling), metres"
+    )
     max_radius_m: PositiveFloat = Field(
         30.0,
         description="the pattern stays this close to the waypoint (and inside the geofence), metres",
@@ -399,7 +452,7 @@ class FsmConfig(_Model):
     takeoff_tolerance_m: PositiveFloat = 0.3
     lost_timeout_s: PositiveFloat = Field(2.5, description="predict through a dropout this long, then climb")
     search_pursuit_s: NonNegFloat = Field(
-        8.0,
+        15.0,
         description="after losing a pad whose motion was well known, search along its predicted track "
         "this long before returning to the search waypoint",
     )

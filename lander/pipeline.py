@@ -25,9 +25,10 @@ from lander.control.landing import (
 )
 from lander.control.pid import clamp
 from lander.control.search import SearchFollower, pattern_points
+from lander.control.view import LeanModel, ViewLimit, lean_of
 from lander.estimation.dead_reckoning import DeadReckoning
 from lander.estimation.target import PositionHistory, TargetEstimate, TargetFilter, UpdateResult
-from lander.frames import wrap_angle_rad
+from lander.frames import rot_from_rpy, wrap_angle_rad
 from lander.fsm import AIRBORNE, Event, Guards, Observations, Phase, StateMachine, Transition
 from lander.perception.frame import FrameResult
 from lander.telemetry import Command, FlightMode, LandedState, Setpoint, Telemetry
@@ -96,6 +97,7 @@ class LandingPipeline:
         self.first_detection_s: float | None = None
         self.seen_offboard = False
         self.search: SearchFollower | None = None  # the pattern, from entering SEARCH
+        self.lean = LeanModel()  # this airframe's lean against its speed: where the camera looks
         self.search_target_ne_m: tuple[float, float] | None = None
 
     def _fix_age_s(self, now_s: float) -> float | None:
@@ -122,6 +124,9 @@ class LandingPipeline:
             nav = self.dead_reckoning.update(tel.time_s, pos, vel)
             self.history.add(tel.time_s, nav)
             self.controller.observe(t, dt, vel)
+            a = tel.attitude
+            if math.isfinite(a.roll_rad) and math.isfinite(a.pitch_rad) and math.isfinite(a.yaw_rad):
+                self.lean.observe(dt, rot_from_rpy(a.roll_rad, a.pitch_rad, a.yaw_rad), vel)
             if self.home_ned_m is None:
                 self.home_ned_m = pos.copy()
         if self.yaw_sp_deg is None and math.isfinite(tel.attitude.yaw_rad):
@@ -188,7 +193,7 @@ class LandingPipeline:
         height = err_h = miss = err_now = td_speed = None
         if est is not None:
             height = float(est.position_ned_m[2] - nav[2])
-            e = relative_lead_m(nav, vel, est.position_ned_m, est.velocity_ned_mps, c.lead_time_s)
+            e = relative_lead_m(nav, vel, self._aim(est, height), est.velocity_ned_mps, c.lead_time_s)
             err_h = float(math.hypot(e[0], e[1]))
             rel_v = est.velocity_ned_mps - vel
             accel = est.acceleration_ned_mps2
@@ -304,12 +309,12 @@ class LandingPipeline:
             out = ctrl.go_to(pos, np.array([home[0], home[1], search_d]), 0.5, dt)
         elif phase is Phase.SEARCH and est is not None and self._pursuing(est):
             # A moving pad just lost: look for it where it should be now, not back at the waypoint.
-            weight = self.filter.feedforward_weight(est.velocity_std_at_fix_mps)
-            vz = ctrl.hold_altitude_mps(search_d - float(pos[2]))
+            weight = self._feedforward_weight(est)
+            vz = ctrl.hold_altitude_mps(self._pursuit_d_m(t) - float(pos[2]))
             out = ctrl.track(
                 nav,
                 vel,
-                est.position_ned_m,
+                self._aim(est, height),
                 est.velocity_ned_mps,
                 vz,
                 dt,
@@ -317,8 +322,10 @@ class LandingPipeline:
                 weight,
                 est.acceleration_ned_mps2,
             )
-        elif phase is Phase.SEARCH and self.search is not None and (
-            self.fsm.time_in_phase_s(t) >= m.fsm.search.dwell_at_waypoint_s
+        elif (
+            phase is Phase.SEARCH
+            and self.search is not None
+            and (self.fsm.time_in_phase_s(t) >= m.fsm.search.dwell_at_waypoint_s)
         ):
             n, e = self.search_target_ne_m = self.search.target((float(pos[0]), float(pos[1])))
             out = ctrl.go_to(pos, np.array([n, e, search_d]), m.fsm.search.speed_mps, dt)
@@ -328,13 +335,13 @@ class LandingPipeline:
             out = ctrl.go_to(pos, np.array([pos[0], pos[1], self._hold_d(pos)]), 0.0, dt)
         else:
             vertical = self._vertical(t, phase, pos, est, height, err_h)
-            weight = self.filter.feedforward_weight(est.velocity_std_at_fix_mps)
+            weight = self._feedforward_weight(est)
             # integral action only low over the pad, where a steady offset keeps it from committing
             low = height is not None and height <= c.integrate_below_height_m
             out = ctrl.track(
                 nav,
                 vel,
-                est.position_ned_m,
+                self._aim(est, height),
                 est.velocity_ned_mps,
                 vertical[0],
                 dt,
@@ -342,8 +349,44 @@ class LandingPipeline:
                 weight,
                 est.acceleration_ned_mps2,
                 integrate=low and phase in (Phase.TRACK, Phase.DESCEND, Phase.COMMIT),
+                view=self._view_limit(tel, nav, est, height),
             )
         return Setpoint(out.velocity_ned_mps, yaw), Command.NONE, out
+
+    def _aim(self, est: TargetEstimate, height_m: float | None) -> Vec:
+        """Where to put the vehicle: over the pad, or ahead of a fast one by where the lean its
+        speed needs points the camera (control/view.py); none of it below the commit height."""
+        c = self.mission.controller
+        if not c.view_keeping or height_m is None:
+            return est.position_ned_m
+        weight = self._feedforward_weight(est)
+        above = max(height_m - c.commit_height_m, 0.0)
+        return est.position_ned_m + self.lean.view_lead_m(est.velocity_ned_mps * weight, above)
+
+    def _view_limit(
+        self, tel: Telemetry, nav: Vec, est: TargetEstimate, height_m: float | None
+    ) -> ViewLimit | None:
+        """While the pad is followed in view: bound the setpoint so its lean keeps it there."""
+        c = self.mission.controller
+        following = self.fsm.phase in (Phase.TRACK, Phase.DESCEND, Phase.COMMIT)
+        a = tel.attitude
+        if not c.keep_in_view or not following or height_m is None:
+            return None
+        lean = lean_of(rot_from_rpy(a.roll_rad, a.pitch_rad, a.yaw_rad))
+        if lean is None or not math.isfinite(a.yaw_rad):
+            return None
+        intr = self.mission.camera.intrinsics
+        offset = est.position_ned_m - nav
+        return ViewLimit(
+            pad_offset_ne_m=(float(offset[0]), float(offset[1])),
+            height_m=height_m,
+            yaw_rad=tel.attitude.yaw_rad,
+            lean_ne=lean,
+            half_forward_m=height_m * min(intr.cy_px, intr.height_px - intr.cy_px) / intr.fy_px,
+            half_right_m=height_m * min(intr.cx_px, intr.width_px - intr.cx_px) / intr.fx_px,
+            velocity_gain_per_s=c.autopilot_velocity_gain_per_s,
+            margin=c.view_margin,
+        )
 
     def _search_follower(self, pos: Vec) -> SearchFollower:
         f = self.mission.fsm
@@ -358,10 +401,27 @@ class LandingPipeline:
         )
         return SearchFollower(points, reach_m=max(f.waypoint_radius_m, 0.5 * f.search.speed_mps))
 
+    def _feedforward_weight(self, est: TargetEstimate) -> float:
+        """How much of the pad's estimated velocity to fly: by its confidence, except when the pad
+        is out of view and chased on its prediction, where the estimate is the best there is
+        (half-trusting it at 10 m/s falls behind for good)."""
+        weight = self.filter.feedforward_weight(est.velocity_std_at_fix_mps)
+        if self.fsm.phase in (Phase.LOST, Phase.SEARCH) and weight >= 0.5:
+            return 1.0
+        return weight
+
     def _pursuing(self, est: TargetEstimate) -> bool:
         moving = float(np.hypot(est.velocity_ned_mps[0], est.velocity_ned_mps[1])) > 0.3
         known = self.filter.feedforward_weight(est.velocity_std_at_fix_mps) >= 0.5
         return moving and known and est.age_s <= self.mission.fsm.search_pursuit_s
+
+    def _pursuit_d_m(self, t: float) -> float:
+        """Altitude (down) while searching along the predicted track: climbing, so the footprint
+        grows with the prediction's drift."""
+        f = self.mission.fsm
+        ceiling_m = min(f.search.pursuit_max_altitude_m, f.geofence_max_altitude_m - 1.0)
+        climb_m = f.search.pursuit_climb_mps * self.fsm.time_in_phase_s(t)
+        return -max(min(f.search_altitude_m + climb_m, ceiling_m), f.search_altitude_m)
 
     def _hold_d(self, pos: Vec) -> float:
         if self.hold_d_m is None:

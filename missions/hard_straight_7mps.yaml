@@ -12,6 +12,14 @@ sim:
   timeout_s: 90.0
   uav:
     start_ned_m: [0.0, 0.0, -6.0]
+    # A vehicle sized for the chase: with the default 5 m/s² and the model's drag of 0.5/s it
+    # tops out at 10 m/s and cannot close on the robot; PX4's MPC_TILTMAX_AIR is 45°.
+    max_tilt_deg: 45.0
+    max_accel_horizontal_mps2: 9.0
+  autopilot:
+    # MPC_XY_VEL_MAX: PX4's default 12 m/s, with its velocity loop's shortfall against drag,
+    # holds the vehicle under 9.5 m/s
+    max_speed_mps: 16.0
   ugv:
     path: straight
     start_ned_m: [-10.0, 0.0]

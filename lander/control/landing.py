@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 from lander.config import ControllerConfig
 from lander.control.pid import HorizontalPid, PidTerms, clamp, limit_norm
 from lander.control.tracking import VelocityShortfall
+from lander.control.view import ViewLimit
 
 Vec = NDArray[np.float64]
 
@@ -41,6 +42,9 @@ class ControlOutput:
 
 def descent_speed_mps(cfg: ControllerConfig, height_m: float, search_height_m: float) -> float:
     """Slow high up, faster close to the pad (the thesis's integral descent, as a plain law)."""
+    if height_m > search_height_m:
+        # back from a pursuit climb: the footprint is wide up there, the field of view no concern
+        return cfg.descent_speed_high_mps
     span = max(search_height_m - cfg.commit_height_m, 1e-3)
     closeness = clamp((search_height_m - height_m) / span, 0.0, 1.0)
     return cfg.descent_speed_far_mps + (cfg.descent_speed_near_mps - cfg.descent_speed_far_mps) * closeness
@@ -153,6 +157,7 @@ class LandingController:
         feedforward_weight: float = 1.0,
         pad_accel_mps2: Vec | None = None,
         integrate: bool = False,
+        view: ViewLimit | None = None,
     ) -> ControlOutput:
         """Follow the pad horizontally (aiming ahead by the lead time); vertical speed given.
 
@@ -190,5 +195,7 @@ class LandingController:
         if self.cfg.compensate_shortfall:
             sn, se = self.shortfall.estimate_mps
             horizontal = (horizontal[0] + sn, horizontal[1] + se)
+        if view is not None:
+            horizontal = view.clamp(horizontal, (self.last_mps[0], self.last_mps[1]))
         target = (horizontal[0], horizontal[1], vertical_mps)
         return ControlOutput(self.emit(target, dt_s), terms, ff, gate)

@@ -1,4 +1,4 @@
-"""A Kalman filter of the pad's NED position and ground velocity.
+"""The pad's NED position, velocity and acceleration: a filter bank over the robot's motion models.
 
 Measurements are pad fixes at their *capture* time, turned into NED with the vehicle's position at
 that time (interpolated from telemetry history): latency is compensated by construction, and the
@@ -15,7 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from lander.config import EstimatorConfig
+from lander.config import EstimatorConfig, MotionModel
+from lander.estimation.models import transition
 from lander.frames import wrap_angle_rad
 
 Vec = NDArray[np.float64]
@@ -35,6 +36,8 @@ class TargetEstimate:
     # seen.  Feed-forward trusts this one, so a confident track keeps its speed through a dropout
     # instead of decaying with the growing prediction uncertainty.
     velocity_std_at_fix_mps: float = math.inf
+    # the filter bank's predicted probability of each motion model now
+    model_probabilities: dict[MotionModel, float] | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -77,66 +80,80 @@ class PositionHistory:
 
 
 class TargetFilter:
-    """Kalman filter of the pad in NED with a decaying (Singer) acceleration.
+    """Interacting multiple model (IMM) filter of the pad in NED over a bank of motion models.
 
-    State [p_n, p_e, p_d, v_n, v_e, v_d, a_n, a_e, a_d].  The acceleration state lets a turning
-    robot be followed without the lag a constant-velocity model has (a circle's centripetal
-    acceleration is estimated, not chased); it decays with ``accel_time_constant_s``, so a
-    prediction through a dropout drifts back to constant velocity instead of extrapolating a
-    parabola.
+    State [p_n, p_e, p_d, v_n, v_e, v_d, a_n, a_e, a_d] in every model (estimation/models.py):
+    constant velocity for a straight-driving robot, constant acceleration for one that brakes or
+    speeds up, Singer for one that manoeuvres.  Each fix mixes the models' states by the
+    probabilities of switching since the last (a Markov chain whose mean sojourn is
+    ``model_sojourn_s``), predicts each to the capture time, weighs them by how well they
+    predicted the fix, and updates each.  The estimate is the probability-weighted mixture, and the
+    probabilities are part of it (recorded every tick).  With one model it is a plain Kalman filter.
     """
 
     def __init__(self, cfg: EstimatorConfig) -> None:
         self._cfg = cfg
-        self.x: Vec | None = None
+        self.models: tuple[MotionModel, ...] = tuple(dict.fromkeys(cfg.models))
+        self.x: Vec | None = None  # the mixture at the last accepted fix
         self.p = np.zeros((9, 9))
+        self.xs: list[Vec] = []  # per model, at the last accepted fix
+        self.ps: list[NDArray[np.float64]] = []
+        self.mu = np.full(len(self.models), 1.0 / len(self.models))
         self.time_s = 0.0
         self.rejects_in_row = 0
         self._yaw_rad: float | None = None
 
     def reset(self) -> None:
         self.x = None
+        self.xs, self.ps = [], []
         self.rejects_in_row = 0
         self._yaw_rad = None
 
-    def _transition(self, dt: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        cfg = self._cfg
-        alpha = 1.0 / cfg.accel_time_constant_s
-        decay = math.exp(-alpha * dt)
-        f = np.eye(9)
-        f[0:3, 3:6] = np.eye(3) * dt
-        f[0:3, 6:9] = np.eye(3) * ((alpha * dt - 1.0 + decay) / (alpha * alpha))
-        f[3:6, 6:9] = np.eye(3) * ((1.0 - decay) / alpha)
-        f[6:9, 6:9] = np.eye(3) * decay
-        q = np.zeros((9, 9))
-        for axis, accel_sigma, jerk_sigma in (
-            (0, cfg.process_accel_std_mps2, cfg.process_jerk_std_mps3),
-            (1, cfg.process_accel_std_mps2, cfg.process_jerk_std_mps3),
-            (2, cfg.vertical_accel_std_mps2, 0.0),
-        ):
-            i, j, k = axis, axis + 3, axis + 6
-            s2 = accel_sigma * accel_sigma  # unmodelled acceleration (white): the old CV part
-            q[i, i] += s2 * dt**3 / 3.0
-            q[i, j] += s2 * dt**2 / 2.0
-            q[j, i] += s2 * dt**2 / 2.0
-            q[j, j] += s2 * dt
-            g2 = jerk_sigma * jerk_sigma  # changes of the modelled acceleration (white jerk)
-            block = np.array(
-                [
-                    [dt**5 / 20.0, dt**4 / 8.0, dt**3 / 6.0],
-                    [dt**4 / 8.0, dt**3 / 3.0, dt**2 / 2.0],
-                    [dt**3 / 6.0, dt**2 / 2.0, dt],
-                ]
-            )
-            idx = np.array([i, j, k])
-            q[np.ix_(idx, idx)] += g2 * block
-        return f, q
+    def _switching(self, dt: float) -> NDArray[np.float64]:
+        """Π[i, j]: probability of being in model j now having been in model i ``dt`` ago."""
+        n = len(self.models)
+        if n == 1:
+            return np.ones((1, 1))
+        stay = math.exp(-max(dt, 0.0) / self._cfg.model_sojourn_s)
+        pi = np.full((n, n), (1.0 - stay) / (n - 1))
+        np.fill_diagonal(pi, stay)
+        return pi
 
-    def _predicted(self, time_s: float) -> tuple[Vec, NDArray[np.float64]]:
-        assert self.x is not None
+    def _mixed_predictions(
+        self, time_s: float
+    ) -> tuple[NDArray[np.float64], list[tuple[Vec, NDArray[np.float64]]]]:
+        """Each model's prediction at ``time_s`` from the mixed states, and the predicted model
+        probabilities."""
         dt = max(0.0, time_s - self.time_s)
-        f, q = self._transition(dt)
-        return f @ self.x, f @ self.p @ f.T + q
+        pi = self._switching(dt)
+        c = self.mu @ pi  # predicted model probabilities
+        out: list[tuple[Vec, NDArray[np.float64]]] = []
+        for j, model in enumerate(self.models):
+            if len(self.models) == 1:
+                x0, p0 = self.xs[0], self.ps[0]
+            else:
+                w = pi[:, j] * self.mu / max(c[j], 1e-300)
+                x0 = sum((w[i] * self.xs[i] for i in range(len(self.models))), np.zeros(9))
+                p0 = np.zeros((9, 9))
+                for i in range(len(self.models)):
+                    d = self.xs[i] - x0
+                    p0 += w[i] * (self.ps[i] + np.outer(d, d))
+            f, q = transition(model, self._cfg, dt)
+            out.append((f @ x0, f @ p0 @ f.T + q))
+        return c, out
+
+    @staticmethod
+    def _combine(
+        weights: NDArray[np.float64], states: list[tuple[Vec, NDArray[np.float64]]]
+    ) -> tuple[Vec, NDArray[np.float64]]:
+        if len(states) == 1:
+            return states[0]
+        x = sum((w * xj for w, (xj, _) in zip(weights, states, strict=True)), np.zeros(9))
+        p = np.zeros((9, 9))
+        for w, (xj, pj) in zip(weights, states, strict=True):
+            d = xj - x
+            p += w * (pj + np.outer(d, d))
+        return x, p
 
     def update(
         self,
@@ -155,12 +172,10 @@ class TargetFilter:
             if self.x is not None:
                 return UpdateResult(False, False, math.nan)  # out of order: older than the state
             return self._initialize(capture_time_s, pad_ned_m, r, yaw_ned_deg)
-        x_pred, p_pred = self._predicted(capture_time_s)
-        h = np.zeros((3, 9))
-        h[:, :3] = np.eye(3)
+        c, predictions = self._mixed_predictions(capture_time_s)
+        x_pred, p_pred = self._combine(c, predictions)
         innovation = pad_ned_m - x_pred[:3]
-        s = p_pred[:3, :3] + r
-        s_inv = np.linalg.inv(s)
+        s_inv = np.linalg.inv(p_pred[:3, :3] + r)
         d2 = float(innovation @ s_inv @ innovation)
         if d2 > self._cfg.gate_chi2:
             self.rejects_in_row += 1
@@ -168,10 +183,25 @@ class TargetFilter:
                 # The gate has been refusing a consistent target: it moved, the filter is wrong.
                 return self._initialize(capture_time_s, pad_ned_m, r, yaw_ned_deg, reset=True, d2=d2)
             return UpdateResult(False, False, d2)
-        gain = p_pred @ h.T @ s_inv
-        self.x = x_pred + gain @ innovation
-        joseph = np.eye(9) - gain @ h
-        self.p = joseph @ p_pred @ joseph.T + gain @ r @ gain.T
+        h = np.zeros((3, 9))
+        h[:, :3] = np.eye(3)
+        updated: list[tuple[Vec, NDArray[np.float64]]] = []
+        log_likelihood = np.zeros(len(self.models))
+        for j, (xj, pj) in enumerate(predictions):
+            s_j = pj[:3, :3] + r
+            s_j_inv = np.linalg.inv(s_j)
+            nu = pad_ned_m - xj[:3]
+            sign, logdet = np.linalg.slogdet(s_j)
+            log_likelihood[j] = -0.5 * float(nu @ s_j_inv @ nu) - 0.5 * logdet if sign > 0 else -math.inf
+            gain = pj @ h.T @ s_j_inv
+            joseph = np.eye(9) - gain @ h
+            updated.append((xj + gain @ nu, joseph @ pj @ joseph.T + gain @ r @ gain.T))
+        weights = c * np.exp(log_likelihood - np.max(log_likelihood))
+        total = float(weights.sum())
+        self.mu = weights / total if total > 0.0 and math.isfinite(total) else c
+        self.xs = [x for x, _ in updated]
+        self.ps = [p for _, p in updated]
+        self.x, self.p = self._combine(self.mu, updated)
         self.time_s = capture_time_s
         self.rejects_in_row = 0
         self._update_yaw(yaw_ned_deg)
@@ -186,13 +216,17 @@ class TargetFilter:
         reset: bool = False,
         d2: float = 0.0,
     ) -> UpdateResult:
-        self.x = np.concatenate([z, np.zeros(6)])
-        self.p = np.zeros((9, 9))
-        self.p[:3, :3] = r
+        x = np.concatenate([z, np.zeros(6)])
+        p = np.zeros((9, 9))
+        p[:3, :3] = r
         v = self._cfg.initial_velocity_std_mps**2
-        self.p[3:6, 3:6] = np.diag([v, v, 0.1 * v])
+        p[3:6, 3:6] = np.diag([v, v, 0.1 * v])
         a = self._cfg.initial_accel_std_mps2**2
-        self.p[6:9, 6:9] = np.diag([a, a, 0.01 * a])
+        p[6:9, 6:9] = np.diag([a, a, 0.01 * a])
+        self.x, self.p = x, p
+        self.xs = [x.copy() for _ in self.models]
+        self.ps = [p.copy() for _ in self.models]
+        self.mu = np.full(len(self.models), 1.0 / len(self.models))
         self.time_s = time_s
         self.rejects_in_row = 0
         self._yaw_rad = None
@@ -215,7 +249,8 @@ class TargetFilter:
     def estimate(self, time_s: float) -> TargetEstimate | None:
         if self.x is None:
             return None
-        x, p = self._predicted(time_s)
+        c, predictions = self._mixed_predictions(time_s)
+        x, p = self._combine(c, predictions)
         return TargetEstimate(
             position_ned_m=x[:3],
             velocity_ned_mps=x[3:6],
@@ -226,4 +261,5 @@ class TargetFilter:
             yaw_ned_deg=None if self._yaw_rad is None else math.degrees(self._yaw_rad),
             covariance=p,
             velocity_std_at_fix_mps=float(math.sqrt(max(self.p[3, 3] + self.p[4, 4], 0.0))),
+            model_probabilities=dict(zip(self.models, (float(v) for v in c), strict=True)),
         )
