@@ -307,6 +307,13 @@ class PidConfig(_Model):
 
 
 class ControllerConfig(_Model):
+    """The landing gates and limits every controller keeps, and the cascade's own terms."""
+
+    type: Literal["cascade"] = Field(
+        "cascade",
+        description="which controller flies (control/__init__.py): the PID + feed-forward cascade over "
+        "the autopilot's velocity loop",
+    )
     horizontal: PidConfig = Field(default_factory=PidConfig)
     max_horizontal_speed_mps: Annotated[float, Field(gt=0.0, le=30.0)] = 9.0
     max_setpoint_accel_mps2: Annotated[float, Field(gt=0.0, le=30.0)] = 6.0

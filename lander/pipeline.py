@@ -13,11 +13,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lander.config import AbortAction, MissionConfig
+from lander.control import make_controller
+from lander.control.base import Controller, ControlOutput, PhaseTargets, TargetKind, VehicleState
 from lander.control.contact import ContactDetector
 from lander.control.landing import (
-    ControlOutput,
     DescentGate,
-    LandingController,
     descent_speed_mps,
     predicted_miss_m,
     predicted_touchdown_speed_mps,
@@ -60,6 +60,7 @@ class TickRecord:
     horizontal_error_m: float | None
     predicted_miss_m: float | None
     search_target_ne_m: tuple[float, float] | None = None  # the search pattern's current point
+    descent_gate: DescentGate | None = None  # why the descent law chose its vertical speed
 
 
 @dataclass(frozen=True, slots=True)
@@ -84,7 +85,7 @@ class LandingPipeline:
         self.filter = TargetFilter(mission.estimator)
         self.history = PositionHistory()  # dead-reckoned positions: the pad's frame
         self.dead_reckoning = DeadReckoning()
-        self.controller = LandingController(mission.controller)
+        self.controller: Controller = make_controller(mission.controller)
         self.contact = ContactDetector()
         self.fsm = StateMachine(Guards(mission.fsm, mission.controller), entered_s=start_time_s)
         self.start_time_s = start_time_s
@@ -99,6 +100,7 @@ class LandingPipeline:
         self.search: SearchFollower | None = None  # the pattern, from entering SEARCH
         self.lean = LeanModel()  # this airframe's lean against its speed: where the camera looks
         self.search_target_ne_m: tuple[float, float] | None = None
+        self.descent_gate: DescentGate | None = None
 
     def _fix_age_s(self, now_s: float) -> float | None:
         return None if self.last_fix_capture_s is None else now_s - self.last_fix_capture_s
@@ -149,9 +151,20 @@ class LandingPipeline:
             )
 
         self.search_target_ne_m = None
+        self.descent_gate = None
         setpoint, command, control = self._act(t, dt, tel, pos, nav, vel, est, pos_ok, height, err_h)
         record = TickRecord(
-            t, self.fsm.phase, obs, est, update, control, height, err_h, miss, self.search_target_ne_m
+            t,
+            self.fsm.phase,
+            obs,
+            est,
+            update,
+            control,
+            height,
+            err_h,
+            miss,
+            self.search_target_ne_m,
+            self.descent_gate,
         )
         return TickOutput(t, setpoint, command, self.fsm.phase, transition, record)
 
@@ -243,7 +256,7 @@ class LandingPipeline:
         if tr.target is Phase.LOST and height_m is not None and height_m < floor:
             self.hold_d_m = float(pos[2]) - (floor - height_m)  # climb to the floor, then hold
         if tr.target is Phase.TRACK and tr.source not in (Phase.DESCEND, Phase.LOST):
-            self.controller.reset(self.controller.last_mps)
+            self.controller.reset()
         if tr.target is Phase.SEARCH:
             self.search = self._search_follower(pos)
         if tr.target is Phase.GO_AROUND:
@@ -276,8 +289,6 @@ class LandingPipeline:
         err_h: float | None,
     ) -> tuple[Setpoint | None, Command, ControlOutput | None]:
         m = self.mission
-        c = m.controller
-        ctrl = self.controller
         phase = self.fsm.phase
         if phase is Phase.RELEASED:
             return None, Command.RELEASE, None
@@ -286,72 +297,89 @@ class LandingPipeline:
         if phase is Phase.DONE:
             return None, Command.NONE, None
         yaw = self._yaw(dt, tel, est)
+        vehicle = VehicleState(pos, nav, vel, dt)
         if not pos_ok:
-            v = ctrl.emit((0.0, 0.0, 0.0), dt)  # no position: hover, never guess
-            return Setpoint(v, yaw), Command.NONE, None
+            # no position: hover, never guess
+            out = self.controller.command(
+                vehicle, None, PhaseTargets(TargetKind.VELOCITY, velocity_ned_mps=(0.0, 0.0, 0.0))
+            )
+            return Setpoint(out.velocity_ned_mps, yaw), Command.NONE, None
+        command = Command.NONE
+        if phase in (Phase.TOUCHDOWN, Phase.DISARM):
+            command = self._on_the_roof_command(t, phase, vel)
+        targets = self._targets(t, phase, pos, nav, vel, tel, est, height, err_h)
+        out = self.controller.command(vehicle, est, targets)
+        return Setpoint(out.velocity_ned_mps, yaw), command, out
+
+    def _on_the_roof_command(self, t: float, phase: Phase, vel: Vec) -> Command:
+        f = self.mission.fsm
+        if phase is not Phase.DISARM:
+            return Command.NONE
+        supported = abs(float(vel[2])) <= _SUPPORTED_MAX_VERTICAL_MPS  # pressing down, not sinking
+        force_after = f.force_disarm_after_s
+        waited = force_after is not None and self.fsm.time_in_phase_s(t) >= force_after
+        return Command.FORCE_DISARM if supported and waited else Command.DISARM
+
+    def _targets(
+        self,
+        t: float,
+        phase: Phase,
+        pos: Vec,
+        nav: Vec,
+        vel: Vec,
+        tel: Telemetry,
+        est: TargetEstimate | None,
+        height: float | None,
+        err_h: float | None,
+    ) -> PhaseTargets:
+        """What this phase asks of the controller."""
+        m = self.mission
+        c = m.controller
         search_d = -m.fsm.search_altitude_m
         wp = m.fsm.search_waypoint_ned_m
-        out: ControlOutput
+        self.descent_gate = None
         if phase in (Phase.TOUCHDOWN, Phase.DISARM):
             # On the roof, the feet carry the vehicle with the robot: ask for the velocity it has,
             # so the autopilot demands no acceleration and no tilt (chasing the pad on the ground
             # tilts it, and a tilted ArduPilot never detects its landing); press down gently.
-            v = ctrl.emit((float(vel[0]), float(vel[1]), _TOUCHDOWN_PUSH_MPS), dt, slew=False)
-            command = Command.DISARM if phase is Phase.DISARM else Command.NONE
-            force_after = m.fsm.force_disarm_after_s
-            supported = abs(float(vel[2])) <= _SUPPORTED_MAX_VERTICAL_MPS  # pressing down, not sinking
-            waited = force_after is not None and self.fsm.time_in_phase_s(t) >= force_after
-            if phase is Phase.DISARM and supported and waited:
-                command = Command.FORCE_DISARM
-            return Setpoint(v, yaw), command, None
+            v = (float(vel[0]), float(vel[1]), _TOUCHDOWN_PUSH_MPS)
+            return PhaseTargets(TargetKind.VELOCITY, velocity_ned_mps=v, slew=False)
         if phase is Phase.TAKEOFF:
             home = self.home_ned_m if self.home_ned_m is not None else pos
-            out = ctrl.go_to(pos, np.array([home[0], home[1], search_d]), 0.5, dt)
-        elif phase is Phase.SEARCH and est is not None and self._pursuing(est):
+            return PhaseTargets(TargetKind.GO_TO, np.array([home[0], home[1], search_d]), 0.5)
+        if phase is Phase.SEARCH and est is not None and self._pursuing(est):
             # A moving pad just lost: look for it where it should be now, not back at the waypoint.
-            weight = self._feedforward_weight(est)
-            vz = ctrl.hold_altitude_mps(self._pursuit_d_m(t) - float(pos[2]))
-            out = ctrl.track(
-                nav,
-                vel,
-                self._aim(est, height),
-                est.velocity_ned_mps,
-                vz,
-                dt,
-                None,
-                weight,
-                est.acceleration_ned_mps2,
+            return PhaseTargets(
+                TargetKind.FOLLOW_PAD,
+                aim_ned_m=self._aim(est, height),
+                hold_down_m=self._pursuit_d_m(t),
+                feedforward_weight=self._feedforward_weight(est),
             )
-        elif (
+        if (
             phase is Phase.SEARCH
             and self.search is not None
             and (self.fsm.time_in_phase_s(t) >= m.fsm.search.dwell_at_waypoint_s)
         ):
             n, e = self.search_target_ne_m = self.search.target((float(pos[0]), float(pos[1])))
-            out = ctrl.go_to(pos, np.array([n, e, search_d]), m.fsm.search.speed_mps, dt)
-        elif phase in (Phase.GOTO_SEARCH, Phase.SEARCH):
-            out = ctrl.go_to(pos, np.array([wp[0], wp[1], search_d]), c.max_horizontal_speed_mps / 2, dt)
-        elif est is None:
-            out = ctrl.go_to(pos, np.array([pos[0], pos[1], self._hold_d(pos)]), 0.0, dt)
-        else:
-            vertical = self._vertical(t, phase, pos, est, height, err_h)
-            weight = self._feedforward_weight(est)
-            # integral action only low over the pad, where a steady offset keeps it from committing
-            low = height is not None and height <= c.integrate_below_height_m
-            out = ctrl.track(
-                nav,
-                vel,
-                self._aim(est, height),
-                est.velocity_ned_mps,
-                vertical[0],
-                dt,
-                vertical[1],
-                weight,
-                est.acceleration_ned_mps2,
-                integrate=low and phase in (Phase.TRACK, Phase.DESCEND, Phase.COMMIT),
-                view=self._view_limit(tel, nav, est, height),
+            return PhaseTargets(TargetKind.GO_TO, np.array([n, e, search_d]), m.fsm.search.speed_mps)
+        if phase in (Phase.GOTO_SEARCH, Phase.SEARCH):
+            return PhaseTargets(
+                TargetKind.GO_TO, np.array([wp[0], wp[1], search_d]), c.max_horizontal_speed_mps / 2
             )
-        return Setpoint(out.velocity_ned_mps, yaw), Command.NONE, out
+        if est is None:
+            return PhaseTargets(TargetKind.GO_TO, np.array([pos[0], pos[1], self._hold_d(pos)]), 0.0)
+        down_mps, hold_d = self._vertical(t, phase, pos, height, err_h)
+        # integral action only low over the pad, where a steady offset keeps it from committing
+        low = height is not None and height <= c.integrate_below_height_m
+        return PhaseTargets(
+            TargetKind.FOLLOW_PAD,
+            aim_ned_m=self._aim(est, height),
+            down_mps=down_mps,
+            hold_down_m=hold_d,
+            feedforward_weight=self._feedforward_weight(est),
+            integrate=low and phase in (Phase.TRACK, Phase.DESCEND, Phase.COMMIT),
+            view=self._view_limit(tel, nav, est, height),
+        )
 
     def _aim(self, est: TargetEstimate, height_m: float | None) -> Vec:
         """Where to put the vehicle: over the pad, or ahead of a fast one by where the lean its
@@ -429,17 +457,17 @@ class LandingPipeline:
         return self.hold_d_m
 
     def _vertical(
-        self, t: float, phase: Phase, pos: Vec, est: TargetEstimate, height: float | None, err_h: float | None
-    ) -> tuple[float, DescentGate | None]:
+        self, t: float, phase: Phase, pos: Vec, height: float | None, err_h: float | None
+    ) -> tuple[float | None, float | None]:
+        """The descent law: a down speed, or (None, an altitude to hold)."""
         m = self.mission
         c = m.controller
-        ctrl = self.controller
         if phase is Phase.COMMIT:
             return c.commit_speed_mps, None
         if phase in (Phase.GO_AROUND, Phase.REACQUIRE):
             target = self.climb_target_d_m if self.climb_target_d_m is not None else float(pos[2])
             self.hold_d_m = target
-            return ctrl.hold_altitude_mps(target - float(pos[2])), None
+            return None, target
         if phase is Phase.DESCEND and height is not None and err_h is not None:
             fresh = self.fsm.guards.fix_fresh(self._fix_age_s(t))
             cone = self.fsm.guards.cone_m(height)
@@ -450,9 +478,8 @@ class LandingPipeline:
                 speed = descent_speed_mps(c, height, m.fsm.search_altitude_m) * alignment
                 # never descend past the commit height without committing
                 speed = min(speed, max(height - c.commit_height_m, 0.0) * 4.0 + 0.05)
-            gate = DescentGate(height, err_h, cone, fresh, aligned, speed)
+            self.descent_gate = DescentGate(height, err_h, cone, fresh, aligned, speed)
             if speed > 0.0:
                 self.hold_d_m = float(pos[2])
-                return speed, gate
-            return ctrl.hold_altitude_mps(self._hold_d(pos) - float(pos[2])), gate
-        return ctrl.hold_altitude_mps(self._hold_d(pos) - float(pos[2])), None
+                return speed, None
+        return None, self._hold_d(pos)

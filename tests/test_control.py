@@ -22,7 +22,7 @@ def test_setpoints_are_finite_and_bounded(values: list[float], dt: float, weight
     ctrl = LandingController(CFG)
     arr = np.array(values)
     with np.errstate(invalid="ignore", over="ignore"):  # NaN and inf inputs are the point here
-        out = ctrl.track(arr[0:3], arr[3:6], arr[6:9], arr[9:12], float(values[0]), dt, None, weight)
+        out = ctrl.track(arr[0:3], arr[3:6], arr[6:9], arr[9:12], float(values[0]), dt, weight)
     v = out.velocity_ned_mps
     assert all(math.isfinite(c) for c in v)
     assert math.hypot(v[0], v[1]) <= CFG.max_horizontal_speed_mps + 1e-9
@@ -82,8 +82,8 @@ def test_a_fresh_track_does_not_lunge_at_where_the_pad_was_seen() -> None:
     # A pad 2 m south driving north: its velocity not yet known (weight 0), the position term
     # runs at `uncertain_position_gain` of what it will once the velocity is trusted.
     pad, zero = np.array([-2.0, 0.0, 0.0]), np.zeros(3)
-    fresh = LandingController(CFG).track(zero, zero, pad, np.array([2.0, 0.0, 0.0]), 0.0, 1.0, None, 0.0)
-    trusted = LandingController(CFG).track(zero, zero, pad, zero, 0.0, 1.0, None, 1.0)
+    fresh = LandingController(CFG).track(zero, zero, pad, np.array([2.0, 0.0, 0.0]), 0.0, 1.0, 0.0)
+    trusted = LandingController(CFG).track(zero, zero, pad, zero, 0.0, 1.0, 1.0)
     assert trusted.velocity_ned_mps[0] < -1.0  # towards the pad, at full gain
     ratio = fresh.velocity_ned_mps[0] / trusted.velocity_ned_mps[0]
     assert ratio == pytest.approx(CFG.uncertain_position_gain, abs=1e-9)

@@ -1,4 +1,7 @@
-"""The landing controller: horizontal PID plus pad-velocity feed-forward, and the descent law.
+"""The cascade controller: horizontal PID plus pad-velocity feed-forward, and the descent law.
+
+It implements :class:`lander.control.base.Controller` (``command``); the autopilot's velocity loop
+is the inner stage of the cascade.
 
 Outputs a NED velocity setpoint.  Everything is saturated (speed, acceleration of the setpoint,
 climb and descent rates) and checked finite: a non-finite input gives a zero-velocity hover.
@@ -13,9 +16,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lander.config import ControllerConfig
+from lander.control.base import ControlOutput, Diagnostic, PhaseTargets, TargetKind, VehicleState
 from lander.control.pid import HorizontalPid, PidTerms, clamp, limit_norm
 from lander.control.tracking import VelocityShortfall
 from lander.control.view import ViewLimit
+from lander.estimation.target import TargetEstimate
 
 Vec = NDArray[np.float64]
 
@@ -33,11 +38,22 @@ class DescentGate:
 
 
 @dataclass(frozen=True, slots=True)
-class ControlOutput:
+class CascadeOutput:
     velocity_ned_mps: tuple[float, float, float]
     pid: PidTerms | None
     feedforward_mps: tuple[float, float]
-    gate: DescentGate | None
+
+    def diagnostics(self) -> dict[str, Diagnostic]:
+        out: dict[str, Diagnostic] = {"feedforward_mps": self.feedforward_mps}
+        if self.pid is not None:
+            out.update(
+                p_mps=self.pid.p_mps,
+                i_mps=self.pid.i_mps,
+                d_mps=self.pid.d_mps,
+                pid_output_mps=self.pid.output_mps,
+                saturated=self.pid.saturated,
+            )
+        return out
 
 
 def descent_speed_mps(cfg: ControllerConfig, height_m: float, search_height_m: float) -> float:
@@ -84,7 +100,7 @@ def relative_lead_m(
 
 
 class LandingController:
-    """Outer-loop controller; ``dt_s`` and all state come in, nothing is read from a clock."""
+    """The cascade's outer loop; ``dt_s`` and all state come in, nothing is read from a clock."""
 
     def __init__(self, cfg: ControllerConfig) -> None:
         self.cfg = cfg
@@ -92,16 +108,49 @@ class LandingController:
         self.last_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self.shortfall = VelocityShortfall()  # made up for while following the pad
 
+    def command(
+        self, vehicle: VehicleState, estimate: TargetEstimate | None, targets: PhaseTargets
+    ) -> ControlOutput:
+        """The controller protocol (control/base.py): one phase target to one setpoint."""
+        dt = vehicle.dt_s
+        if targets.kind is TargetKind.VELOCITY:
+            v = targets.velocity_ned_mps or (0.0, 0.0, 0.0)
+            return ControlOutput(self.emit(v, dt, slew=targets.slew), {})
+        if targets.kind is TargetKind.GO_TO:
+            point = targets.point_ned_m if targets.point_ned_m is not None else vehicle.position_ned_m
+            out = self.go_to(vehicle.position_ned_m, point, targets.max_speed_mps, dt)
+            return ControlOutput(out.velocity_ned_mps, out.diagnostics())
+        if estimate is None or targets.aim_ned_m is None:
+            return ControlOutput(self.emit((0.0, 0.0, 0.0), dt), {})  # nothing to follow: hover
+        if targets.down_mps is not None:
+            vertical = targets.down_mps
+        else:
+            hold = (
+                targets.hold_down_m if targets.hold_down_m is not None else float(vehicle.position_ned_m[2])
+            )
+            vertical = self.hold_altitude_mps(hold - float(vehicle.position_ned_m[2]))
+        out = self.track(
+            vehicle.nav_ned_m,
+            vehicle.velocity_ned_mps,
+            targets.aim_ned_m,
+            estimate.velocity_ned_mps,
+            vertical,
+            dt,
+            targets.feedforward_weight,
+            estimate.acceleration_ned_mps2,
+            integrate=targets.integrate,
+            view=targets.view,
+        )
+        return ControlOutput(out.velocity_ned_mps, out.diagnostics())
+
     def observe(self, time_s: float, dt_s: float, vehicle_velocity_mps: Vec) -> None:
         """Once a tick, before the law: how far the vehicle falls short of what it was sent."""
         v = (float(vehicle_velocity_mps[0]), float(vehicle_velocity_mps[1]))
         self.shortfall.update(time_s, dt_s, v, (self.last_mps[0], self.last_mps[1]))
 
-    def reset(self, last_mps: tuple[float, float, float] | None = None) -> None:
+    def reset(self) -> None:
         """Bumpless restart: keep the last setpoint as the slew-limit origin."""
         self.pid.reset()
-        if last_mps is not None:
-            self.last_mps = last_mps
 
     def _slew(self, target: tuple[float, float, float], dt_s: float) -> tuple[float, float, float]:
         step = self.cfg.max_setpoint_accel_mps2 * max(dt_s, 0.0)
@@ -135,7 +184,7 @@ class LandingController:
 
     def go_to(
         self, vehicle_ned_m: Vec, target_ned_m: Vec, max_speed_mps: float, dt_s: float
-    ) -> ControlOutput:
+    ) -> CascadeOutput:
         """Fly to a point (takeoff, search waypoint, climbs) with a plain P law."""
         e = target_ned_m - vehicle_ned_m
         vx, vy, _ = limit_norm(
@@ -143,7 +192,7 @@ class LandingController:
         )
         vz = self.hold_altitude_mps(float(e[2]))
         self.pid.reset()
-        return ControlOutput(self.emit((vx, vy, vz), dt_s), None, (0.0, 0.0), None)
+        return CascadeOutput(self.emit((vx, vy, vz), dt_s), None, (0.0, 0.0))
 
     def track(
         self,
@@ -153,12 +202,11 @@ class LandingController:
         pad_velocity_mps: Vec,
         vertical_mps: float,
         dt_s: float,
-        gate: DescentGate | None = None,
         feedforward_weight: float = 1.0,
         pad_accel_mps2: Vec | None = None,
         integrate: bool = False,
         view: ViewLimit | None = None,
-    ) -> ControlOutput:
+    ) -> CascadeOutput:
         """Follow the pad horizontally (aiming ahead by the lead time); vertical speed given.
 
         ``feedforward_weight`` (0..1) scales how much the estimated pad velocity is trusted: a
@@ -198,4 +246,4 @@ class LandingController:
         if view is not None:
             horizontal = view.clamp(horizontal, (self.last_mps[0], self.last_mps[1]))
         target = (horizontal[0], horizontal[1], vertical_mps)
-        return ControlOutput(self.emit(target, dt_s), terms, ff, gate)
+        return CascadeOutput(self.emit(target, dt_s), terms, ff)

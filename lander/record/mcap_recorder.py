@@ -118,6 +118,7 @@ class McapRecorder:
         self.writer_cpu_s = 0.0  # the writer's own CPU time (its thread's, or the in-line writes')
         self._inline = not drop_frames
         self._last_flush_s = time.monotonic()
+        self._controller_type = mission.controller.type
         self._frame_every_n = mission.recording.frame_every_n
         self._raw_frames = _raw_frames(mission)
         self._jpeg_params = [int(cv2.IMWRITE_JPEG_QUALITY), mission.recording.jpeg_quality]
@@ -507,25 +508,21 @@ class McapRecorder:
         }
         if c is not None:
             internals["velocity_ned_mps"] = list(c.velocity_ned_mps)
-            internals["feedforward_mps"] = list(c.feedforward_mps)
-            if c.pid is not None:
-                internals["pid"] = {
-                    "p_mps": list(c.pid.p_mps),
-                    "i_mps": list(c.pid.i_mps),
-                    "d_mps": list(c.pid.d_mps),
-                    "output_mps": list(c.pid.output_mps),
-                    "saturated": c.pid.saturated,
-                }
-            if c.gate is not None:
-                g = c.gate
-                internals["descent_gate"] = {
-                    "height_m": g.height_m,
-                    "horizontal_error_m": g.horizontal_error_m,
-                    "cone_radius_m": g.cone_radius_m,
-                    "fresh_fix": g.fresh_fix,
-                    "aligned": g.aligned,
-                    "descend_speed_mps": g.descend_speed_mps,
-                }
+            # whatever the controller reports, as it reports it (control/base.py)
+            internals["controller"] = {
+                "type": self._controller_type,
+                **{k: list(v) if isinstance(v, tuple) else v for k, v in c.diagnostics.items()},
+            }
+        if rec.descent_gate is not None:
+            g = rec.descent_gate
+            internals["descent_gate"] = {
+                "height_m": g.height_m,
+                "horizontal_error_m": g.horizontal_error_m,
+                "cone_radius_m": g.cone_radius_m,
+                "fresh_fix": g.fresh_fix,
+                "aligned": g.aligned,
+                "descend_speed_mps": g.descend_speed_mps,
+            }
         self._add("/control/internals", t, t, internals)
         est = rec.estimate
         tel = inputs.telemetry
@@ -554,6 +551,9 @@ class McapRecorder:
                     "velocity_std_mps": est.velocity_std_mps,
                     "age_s": est.age_s,
                     "yaw_ned_deg": est.yaw_ned_deg,
+                    "model_probabilities": None
+                    if est.model_probabilities is None
+                    else {str(k): v for k, v in est.model_probabilities.items()},
                     "covariance": None if est.covariance is None else np.asarray(est.covariance).tolist(),
                     "update": None
                     if rec.update is None

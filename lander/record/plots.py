@@ -1,7 +1,8 @@
 """`lander plot`: the thesis-style figures (5.6-5.11) of a flight log, drawn with OpenCV as PNGs.
 
-Top view of both paths, altitude against the pad's height, horizontal error over time, the state
-machine's timeline, and setpoints against the achieved velocity.  A small line-plot helper on
+Top view of both paths, altitude against the pad's height, horizontal error over time, the
+estimator's motion model probabilities, the state machine's timeline, and setpoints against the
+achieved velocity.  A small line-plot helper on
 OpenCV keeps matplotlib (and its dependencies) out of the install.
 """
 
@@ -189,6 +190,16 @@ def figures(log: FlightLog) -> dict[str, Figure]:
         _, ugv = pose_xyz(truth_ugv)
         err.line(tu, list(np.hypot(*(uav[:, :2] - ugv[:, :2]).T)), _RED, "truth")
     out["horizontal_error"] = err
+
+    with_models = [e for e in est if e.get("model_probabilities")]
+    if with_models:
+        models = Figure("Motion model probabilities (the estimator's bank)", "time [s]", "probability")
+        names = list(with_models[0]["model_probabilities"])
+        t_models = [float(e["time_s"]) - start for e in with_models]
+        for name, color in zip(names, (_BLUE, _ORANGE, _GREEN, _RED, _GREY), strict=False):
+            values = [float(e["model_probabilities"].get(name, math.nan)) for e in with_models]
+            models.line(t_models, values, color, name.replace("_", " "))
+        out["model_probabilities"] = models
 
     phases = list(Phase)
     index = {p.value: i for i, p in enumerate(phases)}
