@@ -1,0 +1,46 @@
+"""The target estimator on the robot's true motion: the IMM bank against the Singer filter alone.
+
+The same noisy, delayed, partly dropped fixes of each path go to both filters (sim/estimator_eval.py);
+printed are the RMS and p95 horizontal position and velocity errors over seeds, per path type.
+
+    .venv/bin/python bench/estimator.py [--seeds N]
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+from lander.config import EstimatorConfig, MotionModel, SimUgvConfig, UgvPath
+from lander.sim.estimator_eval import track_errors
+
+PATHS = {
+    "stationary": SimUgvConfig(path=UgvPath.STATIONARY),
+    "straight 1 m/s": SimUgvConfig(path=UgvPath.STRAIGHT, speed_mps=1.0),
+    "straight 7 m/s": SimUgvConfig(path=UgvPath.STRAIGHT, speed_mps=7.0),
+    "circle 2 m/s r 4 m": SimUgvConfig(path=UgvPath.CIRCLE, speed_mps=2.0, circle_radius_m=4.0),
+    "circle 3 m/s r 5 m": SimUgvConfig(path=UgvPath.CIRCLE, speed_mps=3.0, circle_radius_m=5.0),
+    "figure-eight 2 m/s": SimUgvConfig(path=UgvPath.FIGURE8, speed_mps=2.0, circle_radius_m=4.0),
+    "stop-and-go 1.5 m/s²": SimUgvConfig(path=UgvPath.STOP_AND_GO, speed_mps=2.0, accel_mps2=1.5),
+    "stop-and-go 3 m/s²": SimUgvConfig(path=UgvPath.STOP_AND_GO, speed_mps=2.0, accel_mps2=3.0),
+}
+FILTERS = {"singer (before)": EstimatorConfig(models=[MotionModel.SINGER]), "imm (after)": EstimatorConfig()}
+
+
+def main() -> None:
+    seeds = int(sys.argv[sys.argv.index("--seeds") + 1]) if "--seeds" in sys.argv else 5
+    print(f"estimator on the robot's true motion, {seeds} seeds × 30 s, 30 Hz fixes, 10% dropped")
+    print(f"{'path':22s} {'filter':16s} {'pos RMS':>8s} {'pos p95':>8s} {'vel RMS':>8s} {'vel p95':>8s}")
+    for name, ugv in PATHS.items():
+        for fname, cfg in FILTERS.items():
+            runs = [track_errors(cfg, ugv, s) for s in range(seeds)]
+            pos = np.sqrt(np.mean([r.rms_position_m**2 for r in runs]))
+            vel = np.sqrt(np.mean([r.rms_velocity_mps**2 for r in runs]))
+            p95p = np.mean([r.p95_position_m for r in runs])
+            p95v = np.mean([r.p95_velocity_mps for r in runs])
+            print(f"{name:22s} {fname:16s} {pos:8.3f} {p95p:8.3f} {vel:8.3f} {p95v:8.3f}")
+
+
+if __name__ == "__main__":
+    main()
