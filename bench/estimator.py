@@ -1,5 +1,7 @@
 """The target estimator on the robot's true motion: the IMM bank against the Singer filter alone.
 
+(The Singer filter is the default: the bank estimates better here, and landed less in closed loop.)
+
 The same noisy, delayed, partly dropped fixes of each path go to both filters (sim/estimator_eval.py);
 printed are the RMS and p95 horizontal position and velocity errors over seeds, per path type.
 
@@ -25,7 +27,12 @@ PATHS = {
     "stop-and-go 1.5 m/s²": SimUgvConfig(path=UgvPath.STOP_AND_GO, speed_mps=2.0, accel_mps2=1.5),
     "stop-and-go 3 m/s²": SimUgvConfig(path=UgvPath.STOP_AND_GO, speed_mps=2.0, accel_mps2=3.0),
 }
-FILTERS = {"singer (before)": EstimatorConfig(models=[MotionModel.SINGER]), "imm (after)": EstimatorConfig()}
+FILTERS = {
+    "singer": EstimatorConfig(models=[MotionModel.SINGER]),
+    "imm cv+ca+singer": EstimatorConfig(
+        models=[MotionModel.CONSTANT_VELOCITY, MotionModel.CONSTANT_ACCELERATION, MotionModel.SINGER]
+    ),
+}
 
 
 def main() -> None:

@@ -246,14 +246,11 @@ class MotionModel(StrEnum):
 
 class EstimatorConfig(_Model):
     models: list[MotionModel] = Field(
-        default_factory=lambda: [
-            MotionModel.CONSTANT_VELOCITY,
-            MotionModel.CONSTANT_ACCELERATION,
-            MotionModel.SINGER,
-        ],
+        default_factory=lambda: [MotionModel.SINGER],
         min_length=1,
         description="the interacting multiple model bank (estimation/models.py); one model is a plain "
-        "Kalman filter ([singer] is the estimator before the bank)",
+        "Kalman filter.  [constant_velocity, constant_acceleration, singer] estimates better on the "
+        "robot's motion but landed stop-and-go less often in closed loop (docs/results.md)",
     )
     model_sojourn_s: PositiveFloat = Field(
         4.0, description="mean time the robot keeps one motion model before switching, seconds"
@@ -336,12 +333,12 @@ class ControllerConfig(_Model):
         0.3, description="estimated pad acceleration below this is treated as noise (soft dead band)"
     )
     view_keeping: bool = Field(
-        True,
+        False,
         description="aim ahead of a moving pad by where the lean its speed needs points the body-fixed "
         "camera (control/view.py), above the commit height",
     )
     keep_in_view: bool = Field(
-        True,
+        False,
         description="bound the velocity setpoint while following so that the lean it asks for keeps the "
         "pad inside the camera's footprint (control/view.py)",
     )
@@ -395,7 +392,7 @@ class GuardConfig(_Model):
     """Hysteresis and dwell of the state machine's guards (lander/fsm.py, ``Guards``)."""
 
     aligned_dwell_s: NonNegFloat = Field(
-        0.1, description="inside the descent cone this long before descending, seconds"
+        0.0, description="inside the descent cone this long before descending, seconds"
     )
     misaligned_cone_ratio: Annotated[float, Field(ge=1.0, le=10.0)] = Field(
         1.6, description="stop descending only outside this multiple of the descent cone (hysteresis)"
@@ -404,13 +401,23 @@ class GuardConfig(_Model):
         0.2, description="outside that widened cone this long before returning to track, seconds"
     )
     lost_after_s: PositiveFloat = Field(
-        0.4,
+        0.25,
         description="no accepted detection for this long: the pad is lost, seconds (at least "
         "fsm.fresh_fix_max_age_s; between the two the fix is neither fresh nor lost)",
     )
     commit_dwell_s: NonNegFloat = Field(
         0.0, description="commit conditions held this long before committing, seconds"
     )
+    commit_abort_above_m: NonNegFloat = Field(
+        0.3,
+        description="in the committed descent, still this high over the pad and the robot moves so that "
+        "it would be missed: go around instead, metres",
+    )
+    commit_abort_ratio: Annotated[float, Field(ge=1.0)] = Field(
+        1.5,
+        description="… missed by this multiple of pad_radius_m, or this multiple of max_touchdown_speed_mps",
+    )
+    commit_abort_dwell_s: NonNegFloat = Field(0.1, description="… for this long, seconds")
     go_around_after_s: PositiveFloat = Field(
         1.5, description="below the commit height yet unable to commit this long: go around, seconds"
     )

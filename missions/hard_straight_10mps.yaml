@@ -6,6 +6,10 @@ fsm:
   geofence_radius_m: 400.0  # at 10 m/s the chase covers ~200 m before touchdown
   mission_timeout_s: 120.0
 controller:
+  # at this speed the vehicle leans ~20° into the drag and its camera looks 2 m behind it:
+  # aim ahead of the pad by that, and hold back setpoint steps that would lean it out of view
+  view_keeping: true
+  keep_in_view: true
   max_horizontal_speed_mps: 14.0  # the robot's speed plus room to close on it
 sim:
   seed: 0

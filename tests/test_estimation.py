@@ -11,6 +11,9 @@ from lander.sim.estimator_eval import track_errors
 
 CV = str(MotionModel.CONSTANT_VELOCITY)
 CA = str(MotionModel.CONSTANT_ACCELERATION)
+BANK = EstimatorConfig(
+    models=[MotionModel.CONSTANT_VELOCITY, MotionModel.CONSTANT_ACCELERATION, MotionModel.SINGER]
+)
 BRAKING = SimUgvConfig(path=UgvPath.STOP_AND_GO, speed_mps=2.0, accel_mps2=3.0, stop_go_period_s=6.0)
 
 
@@ -18,7 +21,7 @@ def test_the_bank_switches_to_constant_acceleration_when_the_robot_brakes() -> N
     """Stop-and-go at 3 m/s²: it drives 3 s, brakes at t = 3 s (stopped by 3.67 s), starts at 6 s.
     Cruising or standing, constant velocity holds the bank; within half a second of the brake
     the constant-acceleration model takes over; once stopped, constant velocity again."""
-    e = track_errors(EstimatorConfig(), BRAKING, seed=0, duration_s=9.0, frame_drop_prob=0.0)
+    e = track_errors(BANK, BRAKING, seed=0, duration_s=9.0, frame_drop_prob=0.0)
     at = {round(t, 2): p for t, _, _, p in e.series}
 
     def prob(t: float, model: str) -> float:
@@ -54,5 +57,5 @@ def test_bank_velocity_error_against_the_singer_filter(ugv: SimUgvConfig, max_ra
     def rms(cfg: EstimatorConfig) -> float:
         return float(np.mean([track_errors(cfg, ugv, s, duration_s=15.0).rms_velocity_mps for s in range(3)]))
 
-    bank, singer = rms(EstimatorConfig()), rms(EstimatorConfig(models=[MotionModel.SINGER]))
+    bank, singer = rms(BANK), rms(EstimatorConfig(models=[MotionModel.SINGER]))
     assert bank <= max_ratio * singer, (bank, singer)

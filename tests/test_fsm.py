@@ -130,6 +130,8 @@ def test_misaligned_needs_the_wide_cone_for_its_dwell() -> None:
 
 def test_aligned_needs_its_dwell_and_a_fresh_fix() -> None:
     m = MissionConfig()
+    guards = m.fsm.guards.model_copy(update={"aligned_dwell_s": 0.1, "lost_after_s": 0.4})
+    m = m.model_copy(update={"fsm": m.fsm.model_copy(update={"guards": guards})})
     sm = _machine(Phase.TRACK, m)
     # inside the cone, but the fix is stale-but-not-lost: neither descends nor goes lost
     for i in range(30):

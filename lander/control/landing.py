@@ -226,7 +226,16 @@ class LandingController:
             shrink = max(0.0, 1.0 - self.cfg.pad_accel_deadband_mps2 / size) if size > 0.0 else 0.0
             ax, ay = ax * shrink, ay * shrink
             tau = self.cfg.accel_feedforward_s
-            pad_velocity_mps = pad_velocity_mps + weight * tau * np.array([ax, ay, 0.0])
+            dv = weight * tau * np.array([ax, ay, 0.0])
+            # A braking robot stops, it does not reverse: the velocity it will have is at least
+            # zero along its motion (the bank's constant-acceleration model would carry on).
+            vn, ve = float(pad_velocity_mps[0]), float(pad_velocity_mps[1])
+            speed = math.hypot(vn, ve)
+            if speed > 1e-6:
+                along = (dv[0] * vn + dv[1] * ve) / speed
+                if along < -speed:
+                    dv[:2] -= (along + speed) * np.array([vn, ve]) / speed
+            pad_velocity_mps = pad_velocity_mps + dv
         # Lead: compare where both will be one lead time ahead (the inner loop's lag), not where
         # the pad was seen; latency is already removed by the estimator.
         e = relative_lead_m(

@@ -173,10 +173,13 @@ class TargetFilter:
                 return UpdateResult(False, False, math.nan)  # out of order: older than the state
             return self._initialize(capture_time_s, pad_ned_m, r, yaw_ned_deg)
         c, predictions = self._mixed_predictions(capture_time_s)
-        x_pred, p_pred = self._combine(c, predictions)
-        innovation = pad_ned_m - x_pred[:3]
-        s_inv = np.linalg.inv(p_pred[:3, :3] + r)
-        d2 = float(innovation @ s_inv @ innovation)
+        # Gate on the model that explains the fix best: when a straight-driving robot brakes, the
+        # confident constant-velocity prediction alone would refuse the very fixes that should
+        # hand the bank to the constant-acceleration model (and then reset the track).
+        d2 = math.inf
+        for xj, pj in predictions:
+            nu = pad_ned_m - xj[:3]
+            d2 = min(d2, float(nu @ np.linalg.inv(pj[:3, :3] + r) @ nu))
         if d2 > self._cfg.gate_chi2:
             self.rejects_in_row += 1
             if self.rejects_in_row >= self._cfg.reset_after_rejects:
