@@ -408,16 +408,6 @@ class GuardConfig(_Model):
     commit_dwell_s: NonNegFloat = Field(
         0.0, description="commit conditions held this long before committing, seconds"
     )
-    commit_abort_above_m: NonNegFloat = Field(
-        0.3,
-        description="in the committed descent, still this high over the pad and the robot moves so that "
-        "it would be missed: go around instead, metres",
-    )
-    commit_abort_ratio: Annotated[float, Field(ge=1.0)] = Field(
-        1.5,
-        description="… missed by this multiple of pad_radius_m, or this multiple of max_touchdown_speed_mps",
-    )
-    commit_abort_dwell_s: NonNegFloat = Field(0.1, description="… for this long, seconds")
     go_around_after_s: PositiveFloat = Field(
         1.5, description="below the commit height yet unable to commit this long: go around, seconds"
     )
@@ -443,7 +433,9 @@ class SearchConfig(_Model):
         2.0, description="speed along the pattern, m/s"
     )
     dwell_at_waypoint_s: NonNegFloat = Field(
-        1.0, description="look from the search waypoint this long before flying the pattern, seconds"
+        5.0,
+        description="look from the search waypoint this long before flying the pattern, seconds (a "
+        "robot driving into view is met from there: flying out early costs it time to land)",
     )
     pursuit_climb_mps: NonNegFloat = Field(
         1.0,

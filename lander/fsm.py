@@ -88,7 +88,6 @@ TRANSITIONS: dict[tuple[Phase, Event], Phase] = {
     (Phase.DESCEND, Event.RETRIES_EXHAUSTED): Phase.ABORT,
     (Phase.DESCEND, Event.FIX_STALE): Phase.LOST,
     (Phase.COMMIT, Event.TOUCHED_DOWN): Phase.TOUCHDOWN,
-    (Phase.COMMIT, Event.MISS_PREDICTED): Phase.GO_AROUND,
     (Phase.LOST, Event.PAD_TRACKED): Phase.TRACK,
     (Phase.LOST, Event.PREDICTION_EXPIRED): Phase.REACQUIRE,
     (Phase.LOST, Event.RETRIES_EXHAUSTED): Phase.ABORT,
@@ -236,17 +235,6 @@ class Guards:
             )
             commit_ok = self._held("commit", can_commit, now, g.commit_dwell_s)
             miss_predicted = self._held("miss", low and not can_commit, now, g.go_around_after_s)
-            if phase is Phase.COMMIT:
-                # the robot braked or pulled away after the commit: abort while there is height
-                pulling_away = (
-                    retries < f.max_retries
-                    and obs.height_m > g.commit_abort_above_m
-                    and (
-                        (obs.predicted_miss_m or 0.0) > g.commit_abort_ratio * c.pad_radius_m
-                        or (obs.touchdown_speed_mps or 0.0) > g.commit_abort_ratio * c.max_touchdown_speed_mps
-                    )
-                )
-                miss_predicted = self._held("commit_miss", pulling_away, now, g.commit_abort_dwell_s)
         out_of_retries = retries >= f.max_retries
         if out_of_retries and (
             (phase is Phase.LOST and not prediction_valid) or (phase is Phase.DESCEND and miss_predicted)
@@ -255,12 +243,7 @@ class Guards:
         if commit_ok:
             out.append((Event.COMMIT_OK, "aligned below the commit height, predicted touchdown on the pad"))
         if miss_predicted:
-            why = (
-                "the pad moved off during the committed descent"
-                if phase is Phase.COMMIT
-                else "below the commit height but would miss the pad"
-            )
-            out.append((Event.MISS_PREDICTED, why))
+            out.append((Event.MISS_PREDICTED, "below the commit height but would miss the pad"))
         if fresh:
             out.append((Event.PAD_TRACKED, "pad detected"))
             if aligned:
