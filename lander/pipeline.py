@@ -99,6 +99,7 @@ class LandingPipeline:
         self.seen_offboard = False
         self.search: SearchFollower | None = None  # the pattern, from entering SEARCH
         self.lean = LeanModel()  # this airframe's lean against its speed: where the camera looks
+        self.lean_ne: tuple[float, float] | None = None  # the lean now (view features only)
         self.search_target_ne_m: tuple[float, float] | None = None
         self.descent_gate: DescentGate | None = None
 
@@ -126,9 +127,9 @@ class LandingPipeline:
             nav = self.dead_reckoning.update(tel.time_s, pos, vel)
             self.history.add(tel.time_s, nav)
             self.controller.observe(t, dt, vel)
-            a = tel.attitude
-            if math.isfinite(a.roll_rad) and math.isfinite(a.pitch_rad) and math.isfinite(a.yaw_rad):
-                self.lean.observe(dt, rot_from_rpy(a.roll_rad, a.pitch_rad, a.yaw_rad), vel)
+        self.lean_ne = self._lean_now(tel)
+        if pos_ok and self.lean_ne is not None and self.mission.controller.view_keeping:
+            self.lean.observe(dt, self.lean_ne, vel)
             if self.home_ned_m is None:
                 self.home_ned_m = pos.copy()
         if self.yaw_sp_deg is None and math.isfinite(tel.attitude.yaw_rad):
@@ -337,7 +338,6 @@ class LandingPipeline:
         c = m.controller
         search_d = -m.fsm.search_altitude_m
         wp = m.fsm.search_waypoint_ned_m
-        self.descent_gate = None
         if phase in (Phase.TOUCHDOWN, Phase.DISARM):
             # On the roof, the feet carry the vehicle with the robot: ask for the velocity it has,
             # so the autopilot demands no acceleration and no tilt (chasing the pad on the ground
@@ -397,11 +397,8 @@ class LandingPipeline:
         """While the pad is followed in view: bound the setpoint so its lean keeps it there."""
         c = self.mission.controller
         following = self.fsm.phase in (Phase.TRACK, Phase.DESCEND, Phase.COMMIT)
-        a = tel.attitude
-        if not c.keep_in_view or not following or height_m is None:
-            return None
-        lean = lean_of(rot_from_rpy(a.roll_rad, a.pitch_rad, a.yaw_rad))
-        if lean is None or not math.isfinite(a.yaw_rad):
+        lean = self.lean_ne
+        if not c.keep_in_view or not following or height_m is None or lean is None:
             return None
         intr = self.mission.camera.intrinsics
         offset = est.position_ned_m - nav
@@ -415,6 +412,16 @@ class LandingPipeline:
             velocity_gain_per_s=c.autopilot_velocity_gain_per_s,
             margin=c.view_margin,
         )
+
+    def _lean_now(self, tel: Telemetry) -> tuple[float, float] | None:
+        """The vehicle's lean, only when a view feature uses it (not on every tick's path)."""
+        c = self.mission.controller
+        a = tel.attitude
+        if not (c.view_keeping or c.keep_in_view):
+            return None
+        if not (math.isfinite(a.roll_rad) and math.isfinite(a.pitch_rad) and math.isfinite(a.yaw_rad)):
+            return None
+        return lean_of(rot_from_rpy(a.roll_rad, a.pitch_rad, a.yaw_rad))
 
     def _search_follower(self, pos: Vec) -> SearchFollower:
         f = self.mission.fsm

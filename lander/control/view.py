@@ -32,12 +32,11 @@ class LeanModel:
     _svv: float = 0.0
     _stv: float = 0.0
 
-    def observe(self, dt_s: float, rot_ned_frd: NDArray[np.float64], velocity_ned_mps: Vec) -> None:
-        """One attitude/velocity sample (the vehicle's own, from telemetry)."""
-        tangent = lean_of(rot_ned_frd)
-        if tangent is None or not np.all(np.isfinite(velocity_ned_mps)):
+    def observe(self, dt_s: float, lean_ne: tuple[float, float], velocity_ned_mps: Vec) -> None:
+        """One lean (:func:`lean_of` the vehicle's attitude) and velocity sample, from telemetry."""
+        if not np.all(np.isfinite(velocity_ned_mps)):
             return
-        lean = np.array(tangent)
+        lean = np.array(lean_ne)
         v = np.asarray(velocity_ned_mps[:2], np.float64)
         w = math.exp(-max(dt_s, 0.0) / self.forget_s)
         self._svv = w * self._svv + float(v @ v) * dt_s

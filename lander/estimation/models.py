@@ -68,6 +68,4 @@ def transition(model: MotionModel, cfg: EstimatorConfig, dt: float) -> tuple[Mat
         if jerk > 0.0:
             idx = [i, j, k]
             q[np.ix_(idx, idx)] += _white_jerk_q(jerk, dt)
-        elif model is MotionModel.CONSTANT_VELOCITY:
-            q[k, k] = 0.0
     return f, q

@@ -176,10 +176,11 @@ class TargetFilter:
         # Gate on the model that explains the fix best: when a straight-driving robot brakes, the
         # confident constant-velocity prediction alone would refuse the very fixes that should
         # hand the bank to the constant-acceleration model (and then reset the track).
-        d2 = math.inf
-        for xj, pj in predictions:
-            nu = pad_ned_m - xj[:3]
-            d2 = min(d2, float(nu @ np.linalg.inv(pj[:3, :3] + r) @ nu))
+        innovations = [pad_ned_m - xj[:3] for xj, _ in predictions]
+        s_list = [pj[:3, :3] + r for _, pj in predictions]
+        s_invs = [np.linalg.inv(sj) for sj in s_list]
+        d2s = [float(nu @ si @ nu) for nu, si in zip(innovations, s_invs, strict=True)]
+        d2 = min(d2s)
         if d2 > self._cfg.gate_chi2:
             self.rejects_in_row += 1
             if self.rejects_in_row >= self._cfg.reset_after_rejects:
@@ -191,11 +192,9 @@ class TargetFilter:
         updated: list[tuple[Vec, NDArray[np.float64]]] = []
         log_likelihood = np.zeros(len(self.models))
         for j, (xj, pj) in enumerate(predictions):
-            s_j = pj[:3, :3] + r
-            s_j_inv = np.linalg.inv(s_j)
-            nu = pad_ned_m - xj[:3]
-            sign, logdet = np.linalg.slogdet(s_j)
-            log_likelihood[j] = -0.5 * float(nu @ s_j_inv @ nu) - 0.5 * logdet if sign > 0 else -math.inf
+            nu, s_j_inv = innovations[j], s_invs[j]
+            sign, logdet = np.linalg.slogdet(s_list[j])
+            log_likelihood[j] = -0.5 * d2s[j] - 0.5 * logdet if sign > 0 else -math.inf
             gain = pj @ h.T @ s_j_inv
             joseph = np.eye(9) - gain @ h
             updated.append((xj + gain @ nu, joseph @ pj @ joseph.T + gain @ r @ gain.T))
