@@ -1,5 +1,5 @@
-"""The `lander` command line: config check/schema, pad, detect, sim, campaign, replay, plot, fly,
-sim-vehicle."""
+"""The `lander` command line: config check/schema, pad, detect, sim, campaign, calibrate, replay,
+plot, fly, sim-vehicle."""
 
 from __future__ import annotations
 
@@ -76,6 +76,21 @@ def cmd_detect(args: argparse.Namespace) -> int:
     if raw is None:
         _err(f"cannot read image {args.image!r} (not an image OpenCV can decode)")
         return EXIT_BAD_INPUT
+    h, w = raw.shape
+    intr = mission.camera.intrinsics
+    if (w, h) != (intr.width_px, intr.height_px):
+        try:
+            scaled = intr.scaled_to(w, h)
+        except ValueError as exc:
+            _err(str(exc))
+            return EXIT_BAD_INPUT
+        print(
+            f"the image is {w}x{h}, the calibration {intr.width_px}x{intr.height_px}: intrinsics scaled "
+            f"by {w / intr.width_px:.3g} (fx {scaled.fx_px:.1f} px)",
+            file=sys.stderr,
+        )
+        camera = mission.camera.model_copy(update={"intrinsics": scaled})
+        mission = mission.model_copy(update={"camera": camera})
     perception = Perception(mission)
     result = perception.process(np.asarray(raw, np.uint8), 0.0, None)
     out: dict[str, Any] = {
@@ -272,6 +287,10 @@ def build_parser() -> argparse.ArgumentParser:
     from lander.campaign.command import add_parsers as add_campaign_parsers
 
     add_campaign_parsers(sub)
+
+    from lander.calibration.command import add_parsers as add_calibration_parsers
+
+    add_calibration_parsers(sub)
 
     p = sub.add_parser("replay", help="replay a flight log through the pipeline and report divergence")
     p.add_argument("log")

@@ -19,8 +19,11 @@ from lander.config import CameraConfig
 
 
 class OpenCvSource:
-    def __init__(self, camera: CameraConfig, clock: Clock, exposure: float | None = None) -> None:
+    def __init__(
+        self, camera: CameraConfig, clock: Clock, exposure: float | None = None, paced: bool = True
+    ) -> None:
         self._cfg = camera
+        self._paced = paced  # a video file at its own frame rate; unpaced, as fast as it decodes
         self._clock = clock
         self._exposure = exposure
         self._cap: cv2.VideoCapture | None = None
@@ -67,7 +70,7 @@ class OpenCvSource:
 
     def read(self) -> Frame | None:
         while self._cap is not None:
-            if self._is_file:
+            if self._is_file and self._paced:
                 now = self._clock.now_s()
                 if self._next_due_s is None:
                     self._next_due_s = now
