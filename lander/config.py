@@ -137,6 +137,28 @@ class IntrinsicsConfig(_Model):
             raise ValueError(f"OpenCV takes 0, 4, 5, 8, 12 or 14 distortion coefficients, got {len(value)}")
         return value
 
+    def scaled_to(self, width_px: int, height_px: int) -> IntrinsicsConfig:
+        """The same camera delivering ``width_px`` × ``height_px`` (a resized stream of the same
+        field of view); ValueError when the aspect ratio differs (a crop: not the same camera)."""
+        sx, sy = width_px / self.width_px, height_px / self.height_px
+        if abs(sx / sy - 1.0) > 0.01:
+            raise ValueError(
+                f"the image is {width_px}x{height_px} but the calibration is "
+                f"{self.width_px}x{self.height_px}: a different aspect ratio is a crop, not a resize; "
+                "calibrate at this resolution"
+            )
+        # pixel centres sit at integer coordinates, so the image's edge at -0.5 stays there
+        return self.model_copy(
+            update={
+                "width_px": width_px,
+                "height_px": height_px,
+                "fx_px": self.fx_px * sx,
+                "fy_px": self.fy_px * sy,
+                "cx_px": (self.cx_px + 0.5) * sx - 0.5,
+                "cy_px": (self.cy_px + 0.5) * sy - 0.5,
+            }
+        )
+
     @model_validator(mode="after")
     def _principal_point_inside(self) -> IntrinsicsConfig:
         if not (0.0 <= self.cx_px <= self.width_px and 0.0 <= self.cy_px <= self.height_px):

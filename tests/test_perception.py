@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -203,3 +204,24 @@ def test_cli_detect_refuses_a_missing_or_undecodable_image(
     assert main(["detect", str(junk)]) == 2
     err = capsys.readouterr().err
     assert "not an image" in err and "Traceback" not in err
+
+
+def test_cli_detect_scales_the_intrinsics_to_a_resized_image_or_refuses_a_crop(
+    scenes,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],  # type: ignore[no-untyped-def]
+) -> None:
+    scene = next(s for s in scenes if 1.4 <= s.distance_m <= 2.1)
+    cv2.imwrite(str(tmp_path / "native.png"), scene.image)
+    big = cv2.resize(scene.image, (1280, 720), interpolation=cv2.INTER_CUBIC)
+    cv2.imwrite(str(tmp_path / "big.png"), big)
+    assert main(["detect", str(tmp_path / "native.png"), "--json"]) == 0
+    native = json.loads(capsys.readouterr().out)["pad"]["position_camera_m"]
+    assert main(["detect", str(tmp_path / "big.png"), "--json"]) == 0
+    out = capsys.readouterr()
+    assert "intrinsics scaled by 1.51" in out.err
+    resized = json.loads(out.out)["pad"]["position_camera_m"]
+    assert resized == pytest.approx(native, rel=0.02, abs=0.01)
+    cv2.imwrite(str(tmp_path / "crop.png"), scene.image[:, :600])
+    assert main(["detect", str(tmp_path / "crop.png")]) == 2
+    assert "a different aspect ratio is a crop" in capsys.readouterr().err
