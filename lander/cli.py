@@ -30,9 +30,21 @@ def cmd_config(args: argparse.Namespace) -> int:
     if not args.file:
         _err("config check needs a FILE")
         return EXIT_BAD_INPUT
-    _load(args.file)
+    mission = _load(args.file)
+    if not _preflight_ok(mission, args.file):
+        return EXIT_BAD_INPUT
     print("ok")
     return 0
+
+
+def _preflight_ok(mission: MissionConfig, path: str) -> bool:
+    """Print what would stop the mission once connected; True when nothing would."""
+    from lander.preflight import preflight_issues
+
+    issues = sorted(preflight_issues(mission, path), key=lambda i: (i.line or 0, i.path))
+    for issue in issues:
+        print(str(issue), file=sys.stderr)
+    return not issues
 
 
 def cmd_pad(args: argparse.Namespace) -> int:
@@ -134,6 +146,9 @@ def cmd_fly(args: argparse.Namespace) -> int:
     from lander.wiring import build_flight
 
     mission = _load(args.config)
+    if not _preflight_ok(mission, args.config):
+        _err("not flying: fix the mission first (nothing was connected)")
+        return EXIT_BAD_INPUT
     configure_logging(json_lines=True if args.json_logs else None)
     record_path: str | None = None
     recorder = None

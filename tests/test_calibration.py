@@ -126,8 +126,10 @@ def test_calibrate_a_video_then_config_check_accepts_the_files(
         assert intr.fx_px == pytest.approx(TRUE_LENS.camera_matrix[0, 0], rel=0.01)
         assert intr.distortion[0] == pytest.approx(TRUE_LENS.distortion[0], abs=0.02)
     mission = tmp_path / "mission.yaml"
+    video = tmp_path / "board.avi"  # the camera: the same 848x480 frames the calibration is for
     mission.write_text(
-        "name: calibrated\ncamera:\n  calibration_file: calib/camera_info.yaml\n", encoding="utf-8"
+        f"name: calibrated\ncamera:\n  calibration_file: calib/camera_info.yaml\n  source: {video}\n",
+        encoding="utf-8",
     )
     assert main(["config", "check", str(mission)]) == 0
     assert capsys.readouterr().out.strip() == "ok"

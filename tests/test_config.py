@@ -133,3 +133,40 @@ def test_cli_schema_lists_sim_keys(capsys: pytest.CaptureFixture[str]) -> None:
     assert {"seed", "uav", "ugv", "wind", "faults"} <= set(defs["SimConfig"]["properties"])
     assert {"start_ned_m", "heading_deg", "speed_mps", "path"} <= set(defs["SimUgvConfig"]["properties"])
     assert {"frame_drop_prob", "extra_latency_s"} <= set(defs["SimFaultsConfig"]["properties"])
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("", "the file is empty"),
+        ("name: no-world\n", "camera.source: 'sim' needs a `sim:` section"),
+        ("camera: {source: recordings/none.mp4}\n", "recordings/none.mp4: no such video file"),
+        ("camera: {source: /dev/video97}\n", "no such camera device /dev/video97"),
+    ],
+)
+def test_config_check_refuses_what_cannot_fly(
+    text: str, message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    mission = _write(tmp_path, text)
+    assert main(["config", "check", str(mission)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+    # and `lander fly` refuses it before connecting to anything
+    assert main(["fly", "--config", str(mission), "--no-record"]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "nothing was connected" in err
+
+
+def test_config_check_refuses_a_video_of_another_size_than_the_calibration(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import cv2
+    import numpy as np
+
+    video = tmp_path / "cam.avi"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter.fourcc(*"MJPG"), 10.0, (640, 480))
+    writer.write(np.full((480, 640, 3), 128, np.uint8))
+    writer.release()
+    mission = _write(tmp_path, f"camera: {{source: {video}}}\n")  # the default 848x480 intrinsics
+    assert main(["config", "check", str(mission)]) == 2
+    assert "has 640x480 frames but camera.intrinsics is for 848x480" in capsys.readouterr().err
