@@ -48,29 +48,38 @@ def _preflight_ok(mission: MissionConfig, path: str) -> bool:
 
 
 def cmd_pad(args: argparse.Namespace) -> int:
-    from lander.perception.layout import PadLayout, write_printable
-    from lander.perception.verify import verify_printed_pad
+    from lander.perception.layout import PadLayout
+    from lander.perception.verify import print_pad
+    from lander.printout import Paper
 
     pad = load_pad(args.pad) if args.pad else MissionConfig().pad
     layout = PadLayout.from_config(pad)
     out = Path(args.out)
     try:
-        pad_img = write_printable(layout, out, args.dpi)
+        sheet, report = print_pad(layout, out, args.dpi, Paper(args.paper))
     except (OSError, ValueError) as exc:
         _err(f"cannot write {out}: {exc}")
         return EXIT_BAD_INPUT
-    h, w = pad_img.image.shape
-    print(
-        f"wrote {out}: {w}x{h} px, {w / pad_img.px_per_m * 100:.1f} x {h / pad_img.px_per_m * 100:.1f} cm"
-        f" at {args.dpi:g} dpi"
+    tw, th = sheet.target_size_px
+    page = sheet.pages[0]
+    cols, rows = sheet.grid
+    pages = (
+        f"{len(sheet.pages)} pages ({rows} rows x {cols} columns, overlapping 15 mm)"
+        if sheet.tiled
+        else "1 page"
     )
-    if out.suffix.lower() == ".png":
-        report = verify_printed_pad(layout, pad_img)
-        for line in report.lines:
-            print(line)
-        if not report.ok:
-            _err("the rendered pad does not detect back to its layout")
-            return 1
+    print(
+        f"wrote {out}: the pad is {tw / sheet.px_per_m * 100:.1f} x {th / sheet.px_per_m * 100:.1f} cm, on "
+        f"{pages} of {page.width_m * 1000:.0f} x {page.height_m * 1000:.0f} mm at {args.dpi:g} dpi"
+    )
+    print("print at 100 % (actual size), measure the 100 mm bar and a marker with a ruler")
+    if sheet.tiled:
+        print("cut each sheet at its crosses and lay it over its neighbour so the crosses meet")
+    for line in report.lines:
+        print(f"  read back: {line}")
+    if not report.ok:
+        _err("the written pad does not detect back to its layout")
+        return 1
     return 0
 
 
@@ -277,10 +286,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("file", nargs="?")
     p.set_defaults(func=cmd_config)
 
-    p = sub.add_parser("pad", help="render the printable pad at true scale (PNG or PDF)")
+    p = sub.add_parser(
+        "pad", help="write the pad to print at true scale (PDF or PNG), checked by reading it back"
+    )
     p.add_argument("--pad", help="pad file (default: the thesis pad)")
-    p.add_argument("--out", required=True)
-    p.add_argument("--dpi", type=float, default=300.0)
+    p.add_argument("--out", required=True, help="pad.pdf or pad.png")
+    p.add_argument(
+        "--paper",
+        choices=["fit", "a4", "a3", "letter"],
+        default="fit",
+        help="paper size; a pad larger than it is tiled over several pages "
+        "(default %(default)s: one page the pad's size)",
+    )
+    p.add_argument("--dpi", type=float, default=300.0, help="print resolution (default %(default)s)")
     p.set_defaults(func=cmd_pad)
 
     p = sub.add_parser("detect", help="detect the pad in one image")

@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 Grey = NDArray[np.uint8]
 M_PER_INCH = 0.0254
 MARGIN_M = 0.010  # most printers cannot print the outer 4-6 mm
-FOOTER_M = 0.016  # the strip under the target that holds the labels and the scale bar
+LINE_M = 0.0056  # one line of the footer under the target: labels, then the scale bar
 OVERLAP_M = 0.015  # tiles share this much, so a sheet can be laid over its neighbour
 
 
@@ -99,12 +99,14 @@ def _cross(img: Grey, x: int, y: int, size_px: int, thick: int) -> None:
     cv2.line(img, (x, y - size_px), (x, y + size_px), 0, thick)
 
 
-def compose(target: Grey, px_per_m: float, paper: Paper, title: str) -> Sheet:
+def compose(target: Grey, px_per_m: float, paper: Paper, title: str, legend: tuple[str, ...] = ()) -> Sheet:
     """Lay the target out on sheets of ``paper``: one page when it fits (either orientation),
-    else tiles that overlap by ``OVERLAP_M`` with alignment crosses at the overlap's edges."""
+    else tiles that overlap by ``OVERLAP_M`` with alignment crosses at the overlap's edges.
+    Under it on every page: the title, the legend's lines, a 100 mm scale bar and "print at 100 %"."""
     th, tw = target.shape
     margin = int(round(MARGIN_M * px_per_m))
-    footer = int(round(FOOTER_M * px_per_m))
+    line = int(round(LINE_M * px_per_m))
+    footer = line * (len(legend) + 2) + line // 2
     text_h = max(int(round(0.0035 * px_per_m)), 8)
     if paper is Paper.FIT:
         page_w, page_h = tw + 2 * margin, th + 2 * margin + footer
@@ -145,11 +147,13 @@ def compose(target: Grey, px_per_m: float, paper: Paper, title: str) -> Sheet:
                 for ey in {py, py + ph - 1, py + overlap, py + ph - 1 - overlap}:
                     _cross(page, px - arm, ey, arm - 2, thick)
                     _cross(page, px + pw - 1 + arm, ey, arm - 2, thick)
-            base_y = page_h - margin - footer // 4
+            base_y = page_h - margin - line // 4
             note = "print at 100 % (actual size, no fit to page)"
             if cols > 1 or rows > 1:
                 note += f"  -  tile row {r + 1}/{rows}, column {c + 1}/{cols}"
-            _text(page, title, (margin, base_y - text_h - text_h // 2), text_h, page_w - margin)
+            for k, text in enumerate((title, *legend)):
+                y = base_y - line * (len(legend) + 1 - k)
+                _text(page, text, (margin, y), text_h, page_w - margin)
             _scale_bar(page, margin, base_y, px_per_m, text_h, note, page_w - margin)
             pages.append(Page(page, page_w / px_per_m, page_h / px_per_m, (x0, y0), (px, py), (pw, ph)))
     return Sheet(pages, px_per_m, (tw, th), (cols, rows))

@@ -144,6 +144,25 @@ def test_rendered_pad_detects_back_at_true_scale() -> None:
         assert size == pytest.approx(layout.side_m[mid], rel=0.005)
 
 
+def test_pad_pdf_tiled_on_a4_reads_back_through_pdfium(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["pad", "--out", str(tmp_path / "pad.pdf"), "--paper", "a4", "--dpi", "100"]) == 0
+    out = capsys.readouterr().out
+    assert "on 6 pages (3 rows x 2 columns" in out  # 36 x 49 cm over A4 portrait sheets
+    assert out.count("read back: marker") == 4 and "MISMATCH" not in out and "NOT" not in out
+
+
+def test_pad_print_refuses_a_zero_dpi_and_a_tiled_png(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["pad", "--out", str(tmp_path / "pad.png"), "--dpi", "0"]) == 2
+    err = capsys.readouterr().err
+    assert "--dpi must be between 50 and 2400" in err and "Traceback" not in err
+    assert main(["pad", "--out", str(tmp_path / "pad.png"), "--paper", "a4", "--dpi", "100"]) == 2
+    assert "needs 6 pages at this paper size: write a .pdf" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize(("blur_px", "inward_px"), [(0.5, 0.6), (0.8, 0.3)])
 def test_edge_fit_recovers_corners_from_biased_starts(blur_px: float, inward_px: float) -> None:
     # A 24 px black square on white, anti-aliased exactly (drawn 16× larger, area-averaged), then

@@ -6,10 +6,7 @@ Corner order follows ArUco: top-left, top-right, bottom-right, bottom-left of th
 from __future__ import annotations
 
 import math
-import struct
-import zlib
 from dataclasses import dataclass
-from pathlib import Path
 
 import cv2
 import numpy as np
@@ -133,63 +130,4 @@ def render_pad(layout: PadLayout, px_per_m: float) -> PadImage:
             borderValue=255,
         )
         np.minimum(canvas, placed, out=canvas)
-    return pad_img
-
-
-def _png_with_dpi(png: bytes, dpi: float) -> bytes:
-    """Insert a pHYs chunk so printers and viewers know the true scale."""
-    ppm = int(round(dpi / 0.0254))
-    body = b"pHYs" + struct.pack(">IIB", ppm, ppm, 1)
-    chunk = struct.pack(">I", 9) + body + struct.pack(">I", zlib.crc32(body) & 0xFFFFFFFF)
-    ihdr_end = 8 + 8 + 13 + 4  # signature, IHDR length+type, IHDR data, CRC
-    return png[:ihdr_end] + chunk + png[ihdr_end:]
-
-
-def _pdf_of(image: NDArray[np.uint8], width_m: float, height_m: float) -> bytes:
-    """A one-page PDF whose page is the pad's true size, holding the grey image (Flate)."""
-    h, w = image.shape
-    wpt, hpt = width_m / 0.0254 * 72.0, height_m / 0.0254 * 72.0
-    data = zlib.compress(image.tobytes(), 9)
-    content = f"q {wpt:.3f} 0 0 {hpt:.3f} 0 0 cm /Im0 Do Q".encode()
-    objects = [
-        b"<< /Type /Catalog /Pages 2 0 R >>",
-        b"<< /Type /Pages /Kids [3 0 R] /Count 1 >>",
-        (
-            f"<< /Type /Page /Parent 2 0 R /MediaBox [0 0 {wpt:.3f} {hpt:.3f}] "
-            "/Resources << /XObject << /Im0 4 0 R >> >> /Contents 5 0 R >>"
-        ).encode(),
-        (
-            f"<< /Type /XObject /Subtype /Image /Width {w} /Height {h} /ColorSpace /DeviceGray "
-            f"/BitsPerComponent 8 /Filter /FlateDecode /Length {len(data)} >>\nstream\n"
-        ).encode()
-        + data
-        + b"\nendstream",
-        f"<< /Length {len(content)} >>\nstream\n".encode() + content + b"\nendstream",
-    ]
-    out = bytearray(b"%PDF-1.4\n")
-    offsets = []
-    for i, obj in enumerate(objects, start=1):
-        offsets.append(len(out))
-        out += f"{i} 0 obj\n".encode() + obj + b"\nendobj\n"
-    xref = len(out)
-    out += f"xref\n0 {len(objects) + 1}\n0000000000 65535 f \n".encode()
-    out += b"".join(f"{o:010d} 00000 n \n".encode() for o in offsets)
-    out += f"trailer\n<< /Size {len(objects) + 1} /Root 1 0 R >>\nstartxref\n{xref}\n%%EOF\n".encode()
-    return bytes(out)
-
-
-def write_printable(layout: PadLayout, out: Path, dpi: float) -> PadImage:
-    """Write the pad at true scale as PNG (with its DPI recorded) or PDF (page = pad size)."""
-    pad_img = render_pad(layout, dpi / 0.0254)
-    suffix = out.suffix.lower()
-    if suffix == ".pdf":
-        h, w = pad_img.image.shape
-        out.write_bytes(_pdf_of(pad_img.image, w / pad_img.px_per_m, h / pad_img.px_per_m))
-    elif suffix == ".png":
-        ok, buf = cv2.imencode(".png", pad_img.image)
-        if not ok:
-            raise OSError("PNG encoding failed")
-        out.write_bytes(_png_with_dpi(buf.tobytes(), dpi))
-    else:
-        raise ValueError(f"unsupported output type {suffix!r}: use .png or .pdf")
     return pad_img
