@@ -385,7 +385,31 @@ class ControllerConfig(_Model):
     descent_cone_min_m: PositiveFloat = 0.12
     commit_height_m: PositiveFloat = Field(0.70, description="thesis gate: height over pad to commit")
     commit_radius_m: PositiveFloat = Field(0.10, description="thesis gate: horizontal alignment to commit")
-    commit_speed_mps: Annotated[float, Field(gt=0.0, le=5.0)] = 1.2
+    commit_speed_mps: Annotated[float, Field(gt=0.0, le=5.0)] = Field(
+        1.2, description="thesis gate: down speed at the commit height, where the final descent starts, m/s"
+    )
+    contact_speed_mps: Annotated[float, Field(ge=0.4, le=5.0)] = Field(
+        0.5,
+        description="down speed the final descent slows to for the feet to meet the roof, m/s (at least "
+        "0.4, the push down by which contact is recognised, control/contact.py; the commit speed "
+        "here gives the thesis's constant-speed descent)",
+    )
+    final_deceleration_mps2: PositiveFloat = Field(
+        3.0,
+        description="the final descent slows from the commit speed to the contact speed at this rate, "
+        "m/s² (late and quick: every 0.1 s more in the final descent is 0.1 s more for a moving pad "
+        "to drift)",
+    )
+    landing_gear_height_m: NonNegFloat = Field(
+        0.10,
+        description="height of the vehicle's reported position over its feet, m (measure it on the "
+        "airframe): contact happens this high over the pad",
+    )
+    vertical_response_s: PositiveFloat = Field(
+        0.25,
+        description="time constant of the autopilot's vertical velocity loop, s (1 / PX4 "
+        "MPC_Z_VEL_P_ACC): the final descent's setpoint leads the vehicle by this much",
+    )
     pad_radius_m: PositiveFloat = Field(0.10, description="predicted miss allowed at touchdown")
     max_touchdown_speed_mps: PositiveFloat = Field(
         0.35, description="predicted horizontal speed relative to the pad at touchdown allowed to commit"
@@ -402,6 +426,8 @@ class ControllerConfig(_Model):
     def _consistent(self) -> ControllerConfig:
         if self.commit_radius_m > self.pad_radius_m:
             raise ValueError("commit_radius_m must not exceed pad_radius_m")
+        if self.contact_speed_mps > self.commit_speed_mps:
+            raise ValueError("contact_speed_mps must not exceed commit_speed_mps")
         return self
 
 

@@ -146,7 +146,7 @@ class Observations:
     height_m: float | None = None  # over the pad
     lead_error_m: float | None = None  # horizontal pad - vehicle, both one lead time ahead
     error_now_m: float | None = None  # horizontal pad - vehicle, now
-    predicted_miss_m: float | None = None  # at touchdown, descending at the commit speed
+    predicted_miss_m: float | None = None  # at touchdown, on the final-descent profile
     touchdown_speed_mps: float | None = None  # horizontal, relative to the pad, at touchdown
     climb_remaining_m: float | None = None  # to the climb's target (reacquire, go-around)
 

@@ -19,6 +19,8 @@ from lander.control.contact import ContactDetector
 from lander.control.landing import (
     DescentGate,
     descent_speed_mps,
+    final_descent_speed_mps,
+    final_descent_time_s,
     predicted_miss_m,
     predicted_touchdown_speed_mps,
     relative_lead_m,
@@ -211,8 +213,9 @@ class LandingPipeline:
             err_h = float(math.hypot(e[0], e[1]))
             rel_v = est.velocity_ned_mps - vel
             accel = est.acceleration_ned_mps2
-            miss = predicted_miss_m(e, rel_v, height, c.commit_speed_mps, accel)
-            td_speed = predicted_touchdown_speed_mps(rel_v, height, c.commit_speed_mps, accel)
+            to_contact_s = final_descent_time_s(c, height)
+            miss = predicted_miss_m(e, rel_v, to_contact_s, accel)
+            td_speed = predicted_touchdown_speed_mps(rel_v, to_contact_s, accel)
             offset = est.position_ned_m - nav
             err_now = float(math.hypot(offset[0], offset[1]))
         descending_phase = phase in (Phase.COMMIT, Phase.DESCEND)
@@ -368,7 +371,7 @@ class LandingPipeline:
             )
         if est is None:
             return PhaseTargets(TargetKind.GO_TO, np.array([pos[0], pos[1], self._hold_d(pos)]), 0.0)
-        down_mps, hold_d = self._vertical(t, phase, pos, height, err_h)
+        down_mps, hold_d = self._vertical(t, phase, pos, float(vel[2]), height, err_h)
         # integral action only low over the pad, where a steady offset keeps it from committing
         low = height is not None and height <= c.integrate_below_height_m
         return PhaseTargets(
@@ -464,13 +467,13 @@ class LandingPipeline:
         return self.hold_d_m
 
     def _vertical(
-        self, t: float, phase: Phase, pos: Vec, height: float | None, err_h: float | None
+        self, t: float, phase: Phase, pos: Vec, down_mps: float, height: float | None, err_h: float | None
     ) -> tuple[float | None, float | None]:
         """The descent law: a down speed, or (None, an altitude to hold)."""
         m = self.mission
         c = m.controller
         if phase is Phase.COMMIT:
-            return c.commit_speed_mps, None
+            return final_descent_speed_mps(c, height if height is not None else 0.0, down_mps), None
         if phase in (Phase.GO_AROUND, Phase.REACQUIRE):
             target = self.climb_target_d_m if self.climb_target_d_m is not None else float(pos[2])
             self.hold_d_m = target

@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -8,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lander.config import ControllerConfig, EstimatorConfig
-from lander.control.landing import LandingController
+from lander.control.landing import LandingController, final_descent_speed_mps, final_descent_time_s
 from lander.estimation.target import TargetFilter
 
 CFG = ControllerConfig()
@@ -87,3 +88,37 @@ def test_a_fresh_track_does_not_lunge_at_where_the_pad_was_seen() -> None:
     assert trusted.velocity_ned_mps[0] < -1.0  # towards the pad, at full gain
     ratio = fresh.velocity_ned_mps[0] / trusted.velocity_ned_mps[0]
     assert ratio == pytest.approx(CFG.uncertain_position_gain, abs=1e-9)
+
+
+def test_final_descent_slows_to_the_contact_speed_before_the_feet_touch() -> None:
+    c = ControllerConfig()
+    heights_m = np.linspace(2.0, 0.0, 201)
+    speeds = [final_descent_speed_mps(c, h) for h in heights_m]
+    assert max(speeds) == pytest.approx(c.commit_speed_mps)
+    assert all(b <= a + 1e-12 for a, b in itertools.pairwise(speeds))  # never speeds up
+    contact_h = c.landing_gear_height_m + c.vertical_response_s * c.contact_speed_mps
+    assert final_descent_speed_mps(c, contact_h) == pytest.approx(c.contact_speed_mps)
+    assert final_descent_speed_mps(c, 0.0) == pytest.approx(c.contact_speed_mps)
+    # descending fast, the setpoint slows a response time earlier
+    assert final_descent_speed_mps(c, 0.6, down_mps=1.2) < final_descent_speed_mps(c, 0.6)
+
+
+def test_thesis_constant_speed_descent_is_the_contact_speed_at_the_commit_speed() -> None:
+    c = ControllerConfig(contact_speed_mps=1.2)
+    assert all(final_descent_speed_mps(c, h) == pytest.approx(1.2) for h in (0.7, 0.3, 0.0))
+    assert final_descent_time_s(c, 0.7) == pytest.approx((0.7 - c.landing_gear_height_m) / 1.2)
+
+
+@pytest.mark.parametrize("height_m", [2.0, 0.7, 0.4, 0.2])
+def test_final_descent_time_is_the_profile_integrated(height_m: float) -> None:
+    c = ControllerConfig()
+    h, t, dt = height_m, 0.0, 1e-4
+    while h > c.landing_gear_height_m:
+        h -= final_descent_speed_mps(c, h) * dt
+        t += dt
+    assert final_descent_time_s(c, height_m) == pytest.approx(t, abs=2e-3)
+
+
+def test_contact_speed_above_the_commit_speed_is_refused() -> None:
+    with pytest.raises(ValueError, match="contact_speed_mps"):
+        ControllerConfig(contact_speed_mps=1.5)

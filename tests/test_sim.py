@@ -27,7 +27,10 @@ def test_thesis_scenarios_land_on_the_pad(name: str) -> None:
     assert result.outcome == "landed"
     assert result.touchdown_error_m is not None and result.touchdown_error_m <= 0.10
     assert result.touchdown_rel_speed_mps is not None
-    assert result.touchdown_rel_speed_mps[0] <= 0.5 and result.touchdown_rel_speed_mps[1] <= 1.5
+    assert result.touchdown_rel_speed_mps[0] <= 0.5
+    # the final descent's flare: the feet meet the roof near the contact speed, not the commit speed
+    contact_mps = mission.controller.contact_speed_mps
+    assert contact_mps - 0.05 <= result.touchdown_rel_speed_mps[1] <= 0.7
     assert result.final_phase is Phase.DONE
     assert (Phase.DESCEND, Phase.COMMIT) in _phases(result)
     assert (Phase.DISARM, Phase.DONE) in _phases(result)

@@ -66,16 +66,45 @@ def descent_speed_mps(cfg: ControllerConfig, height_m: float, search_height_m: f
     return cfg.descent_speed_far_mps + (cfg.descent_speed_near_mps - cfg.descent_speed_far_mps) * closeness
 
 
+def _flare_end_m(cfg: ControllerConfig) -> float:
+    """Height over the pad by which the final descent is down to the contact speed: the feet's
+    height plus one time constant of the vertical loop at that speed."""
+    return cfg.landing_gear_height_m + cfg.vertical_response_s * cfg.contact_speed_mps
+
+
+def final_descent_speed_mps(cfg: ControllerConfig, height_m: float, down_mps: float = 0.0) -> float:
+    """The committed descent: at most the commit speed, slowing at a constant deceleration to the
+    contact speed (v² = v_contact² + 2·a·(h − h_end)) and holding it to the roof.  The height is
+    taken where the vehicle will be one response time from now, so the setpoint leads the lag."""
+    ahead_m = height_m - max(down_mps, 0.0) * cfg.vertical_response_s
+    above_m = max(ahead_m - _flare_end_m(cfg), 0.0)
+    v = math.sqrt(cfg.contact_speed_mps**2 + 2.0 * cfg.final_deceleration_mps2 * above_m)
+    return min(cfg.commit_speed_mps, v)
+
+
+def final_descent_time_s(cfg: ControllerConfig, height_m: float) -> float:
+    """Time to contact from ``height_m`` on that profile's setpoint (the vertical loop's lag,
+    which the setpoint leads, left out)."""
+    v_top, v_end, decel = cfg.commit_speed_mps, cfg.contact_speed_mps, cfg.final_deceleration_mps2
+    end_m = _flare_end_m(cfg)
+    h = max(height_m - cfg.landing_gear_height_m, 0.0)
+    hold_m = min(h, end_m - cfg.landing_gear_height_m)  # at the contact speed
+    ramp_m = max(height_m - end_m, 0.0)
+    cap_m = max(ramp_m - (v_top**2 - v_end**2) / (2.0 * decel), 0.0)  # at the commit speed
+    ramp_m -= cap_m
+    v_ramp_top = math.sqrt(v_end**2 + 2.0 * decel * ramp_m)
+    return hold_m / v_end + (v_ramp_top - v_end) / decel + cap_m / v_top
+
+
 def predicted_miss_m(
     error_m: Vec,
     relative_velocity_mps: Vec,
-    height_m: float,
-    descent_mps: float,
+    time_to_contact_s: float,
     pad_accel_mps2: Vec | None = None,
 ) -> float:
     """Horizontal miss at touchdown if the relative motion stays as it is now (the pad's
     acceleration, when known, carried on)."""
-    t = max(height_m, 0.0) / max(descent_mps, 1e-3)
+    t = max(time_to_contact_s, 0.0)
     miss = error_m + relative_velocity_mps * t
     if pad_accel_mps2 is not None:
         miss = miss + 0.5 * pad_accel_mps2 * t * t
@@ -83,11 +112,11 @@ def predicted_miss_m(
 
 
 def predicted_touchdown_speed_mps(
-    relative_velocity_mps: Vec, height_m: float, descent_mps: float, pad_accel_mps2: Vec | None = None
+    relative_velocity_mps: Vec, time_to_contact_s: float, pad_accel_mps2: Vec | None = None
 ) -> float:
     """Horizontal speed of the pad relative to the vehicle at touchdown: a robot that brakes or
     pulls away during the committed descent turns a centred touchdown into a skid."""
-    t = max(height_m, 0.0) / max(descent_mps, 1e-3)
+    t = max(time_to_contact_s, 0.0)
     v = relative_velocity_mps if pad_accel_mps2 is None else relative_velocity_mps + pad_accel_mps2 * t
     return float(math.hypot(v[0], v[1]))
 
