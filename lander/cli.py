@@ -269,6 +269,11 @@ def cmd_plot(args: argparse.Namespace) -> int:
     except OSError as exc:
         _err(f"cannot write plots to {args.out}: {exc.strerror or exc}")
         return EXIT_BAD_INPUT
+    except (KeyError, TypeError, ValueError) as exc:  # a log whose records are not what lander wrote
+        _err(f"cannot plot {args.log}: a record is not as lander writes it ({type(exc).__name__}: {exc})")
+        return EXIT_BAD_INPUT
+    if log.truncated:
+        _err(f"{args.log} is truncated ({log.truncated}): plotted as far as it goes")
     for path in written:
         print(f"wrote {path}")
     return 0
@@ -332,9 +337,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_replay)
 
-    p = sub.add_parser("plot", help="write the thesis-style figures of a flight log as PNGs")
-    p.add_argument("log")
-    p.add_argument("--out", required=True)
+    p = sub.add_parser("plot", help="draw a flight log's figures (PNG) and a one-page summary (PNG and PDF)")
+    p.add_argument("log", help="a flight log (.mcap) written by lander fly or lander sim --record")
+    p.add_argument("--out", required=True, help="folder for the figures")
     p.set_defaults(func=cmd_plot)
 
     p = sub.add_parser("fly", help="fly the mission (the built-in fake vehicle when it has a `sim:` section)")

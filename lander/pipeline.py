@@ -63,6 +63,7 @@ class TickRecord:
     predicted_miss_m: float | None
     search_target_ne_m: tuple[float, float] | None = None  # the search pattern's current point
     descent_gate: DescentGate | None = None  # why the descent law chose its vertical speed
+    dead_reckoned_ned_m: tuple[float, float, float] | None = None  # the position the pad is placed from
 
 
 @dataclass(frozen=True, slots=True)
@@ -168,6 +169,7 @@ class LandingPipeline:
             miss,
             self.search_target_ne_m,
             self.descent_gate,
+            (float(nav[0]), float(nav[1]), float(nav[2])),
         )
         return TickOutput(t, setpoint, command, self.fsm.phase, transition, record)
 

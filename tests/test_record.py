@@ -19,7 +19,7 @@ import pytest
 from mcap.reader import make_reader
 from structlog.testing import capture_logs
 
-from lander.config import MissionConfig, load_mission
+from lander.config import MissionConfig, SimConfig, SimUgvConfig, UgvPath, load_mission
 from lander.record.mcap_recorder import McapRecorder
 from lander.record.plots import write_plots
 from lander.record.reader import LogError, read_log
@@ -293,11 +293,51 @@ def test_a_disk_that_cannot_keep_up_costs_frames_never_ticks(tmp_path: Path) -> 
     assert report.ticks == result.ticks and report.diverged_ticks == 0
 
 
-def test_plots_are_written(lossless_log: tuple[Path, RunResult], tmp_path: Path) -> None:
-    written = write_plots(read_log(lossless_log[0]), tmp_path / "plots")
-    names = {p.stem for p in written}
-    assert {"top_view", "altitude", "horizontal_error", "state_machine", "velocity_north"} <= names
-    assert all(p.stat().st_size > 5000 for p in written)
+FIGURES = {"top_view", "altitude", "horizontal_error", "state_machine", "velocity_north", "velocity_down"}
+
+
+def _plotted(log_path: Path, out: Path) -> dict[str, Path]:
+    written = {p.name: p for p in write_plots(read_log(log_path), out)}
+    assert {f"{n}.png" for n in FIGURES} | {"summary.png", "summary.pdf"} <= set(written)
+    assert all(p.stat().st_size > 5000 for p in written.values())
+    assert written["summary.pdf"].read_bytes().startswith(b"%PDF")
+    return written
+
+
+def test_plots_of_a_landing_mark_start_and_touchdown(
+    lossless_log: tuple[Path, RunResult], tmp_path: Path
+) -> None:
+    from lander.record.plots import _summary_lines, flight_of
+
+    _plotted(lossless_log[0], tmp_path / "plots")
+    flight = flight_of(read_log(lossless_log[0]))
+    assert flight.outcome == "landed" and flight.touchdown_s is not None
+    summary = "\n".join(_summary_lines(flight))
+    assert "from the pad centre (truth)" in summary
+    contact = float(summary.split("descending at ")[1].split(" m/s")[0])
+    assert 0.4 <= contact <= 0.7  # the final descent's flare, as the log shows it
+    # the estimate after touchdown is drawn apart, as the prediction it is
+    assert (flight.estimate_t_s > flight.touchdown_s).any()
+
+
+def test_plots_of_a_failed_and_of_a_truncated_flight(
+    lossless_log: tuple[Path, RunResult], tmp_path: Path
+) -> None:
+    from lander.record.plots import flight_of
+
+    far = MissionConfig(
+        sim=SimConfig(timeout_s=30.0, ugv=SimUgvConfig(start_ned_m=(30.0, 30.0), path=UgvPath.STATIONARY))
+    )
+    far = far.model_copy(update={"fsm": far.fsm.model_copy(update={"search_timeout_s": 4.0})})
+    failed = tmp_path / "failed.mcap"
+    _record(failed, far)
+    _plotted(failed, tmp_path / "failed")
+    assert flight_of(read_log(failed)).outcome.startswith("abort: no pad found")
+    data = lossless_log[0].read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 3])
+    _plotted(cut, tmp_path / "cut")
+    assert "log cut short" in " ".join(flight_of(read_log(cut)).notes)
 
 
 def test_sigkill_mid_flight_leaves_a_log_readable_to_within_a_second(tmp_path: Path) -> None:
@@ -337,6 +377,11 @@ def test_sigkill_mid_flight_leaves_a_log_readable_to_within_a_second(tmp_path: P
     report = json.loads(out.stdout)
     assert report["ticks"] == len(log.ticks) and report["diverged_ticks"] == 0
     assert "truncated" in out.stderr
+    # and it plots (it died with a LogError traceback: the run record is written at the end)
+    from lander.cli import main
+
+    assert main(["plot", str(path), "--out", str(tmp_path / "plots")]) == 0
+    assert (tmp_path / "plots" / "summary.png").is_file()
 
 
 def test_replay_and_plot_commands_report_bad_files_without_a_traceback(

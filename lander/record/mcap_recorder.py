@@ -505,6 +505,8 @@ class McapRecorder:
             "horizontal_error_m": rec.horizontal_error_m,
             "predicted_miss_m": rec.predicted_miss_m,
             "search_target_ne_m": None if rec.search_target_ne_m is None else list(rec.search_target_ne_m),
+            # the estimate lives in this frame, not the autopilot's: plots place it from here
+            "dead_reckoned_ned_m": None if rec.dead_reckoned_ned_m is None else list(rec.dead_reckoned_ned_m),
         }
         if c is not None:
             internals["velocity_ned_mps"] = list(c.velocity_ned_mps)
