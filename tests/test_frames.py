@@ -71,3 +71,20 @@ def test_euler_and_quaternion_agree() -> None:
         cr * cp * sy - sr * sp * cy,
     )
     assert np.allclose(rot_from_quaternion(*q), rot)
+
+
+def test_quaternion_from_rot_inverts_rot_from_quaternion_everywhere() -> None:
+    from lander.frames import ROT_ENU_NED, quaternion_from_rot, rot_from_quaternion
+
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        rot = rot_from_quaternion(*q)
+        assert np.allclose(rot_from_quaternion(*quaternion_from_rot(rot)), rot, atol=1e-12)
+    # pitch ±90° (a camera looking straight down is a yaw, but a tilted mount can be this)
+    for rot in (rot_from_rpy(0.3, math.pi / 2, -1.0), rot_from_rpy(0.0, -math.pi / 2, 2.0), ROT_ENU_NED):
+        assert np.allclose(rot_from_quaternion(*quaternion_from_rot(rot)), rot, atol=1e-12)
+    # the z-up frame: north is ENU's y, down its -z
+    assert np.allclose(ROT_ENU_NED @ [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
+    assert np.allclose(ROT_ENU_NED @ [0.0, 0.0, 1.0], [0.0, 0.0, -1.0])

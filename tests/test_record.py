@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from mcap.reader import make_reader
 from structlog.testing import capture_logs
@@ -144,12 +145,87 @@ def test_channels_carry_the_schemas_foxglove_expects(
             if channel.topic == "/camera/markers":
                 assert all(len(p["points"]) == 4 for p in body["points"])
             else:
-                assert body["transforms"][0]["parent_frame_id"] == "world"
+                parents = {tr["parent_frame_id"] for tr in body["transforms"]}
+                assert {"map", "world", "uav"} <= parents
         assert images > 0
         metadata = {m.name: m.metadata for m in reader.iter_metadata()}
     assert {"lander", "mission", "calibration", "run"} <= metadata.keys()
     assert metadata["lander"]["git_revision"]
     assert MissionConfig.model_validate_json(metadata["mission"]["json"]).name == "thesis_moving_1mps"
+
+
+def _official(name: str) -> Any:
+    """Foxglove's own message class (foxglove-schemas-protobuf)."""
+    import importlib
+
+    short = name.split(".", 1)[1]
+    return getattr(importlib.import_module(f"foxglove_schemas_protobuf.{short}_pb2"), short)
+
+
+def _protobuf_json(value: Any) -> Any:
+    """Foxglove's JSON encoding of a message as protobuf's JSON mapping reads it: a time is
+    {sec, nsec} there and an RFC 3339 string here."""
+    from google.protobuf.timestamp_pb2 import Timestamp
+
+    if isinstance(value, dict):
+        if set(value) == {"sec", "nsec"}:
+            return Timestamp(seconds=value["sec"], nanos=value["nsec"]).ToJsonString()
+        return {k: _protobuf_json(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_protobuf_json(v) for v in value]
+    return value
+
+
+def test_every_channel_decodes_against_the_official_schemas(lossless_log: tuple[Path, RunResult]) -> None:
+    import jsonschema
+    from google.protobuf.json_format import ParseDict
+
+    from lander.frames import rot_from_quaternion
+
+    decoded: dict[str, int] = {}
+    with lossless_log[0].open("rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert summary is not None
+        for schema, channel, message in reader.iter_messages():
+            if decoded.get(channel.topic, 0) >= 40:  # every channel, 40 messages of each
+                continue
+            name = schema.name
+            if channel.message_encoding == "protobuf":
+                _official(name).FromString(message.data)  # the image, by Foxglove's own class
+            elif name.startswith("foxglove."):
+                body = json.loads(message.data)
+                official = _official(name)
+                # every field we write is one of Foxglove's, with its type: unknown fields fail
+                ParseDict(_protobuf_json(body), official(), ignore_unknown_fields=False)
+                ours = set(json.loads(schema.data)["properties"])
+                assert ours <= {fd.name for fd in official.DESCRIPTOR.fields}, name
+            else:
+                jsonschema.validate(json.loads(message.data), json.loads(schema.data))
+            decoded[channel.topic] = decoded.get(channel.topic, 0) + 1
+            # log times are wall-clock (this run was recorded minutes ago), not the sim's 0 s
+            assert abs(message.log_time - time.time_ns()) < 3600 * 10**9
+    assert (set(TOPICS) | {"/camera/image"}) - set(decoded) <= {"/log"}, set(decoded)  # /log: on warnings
+    # the lander.* schemas list their fields, with a description for each
+    for topic, name in TOPICS.items():
+        body = json.loads(
+            summary.schemas[
+                summary.channels[next(i for i, c in summary.channels.items() if c.topic == topic)].schema_id
+            ].data
+        )
+        assert body.get("properties"), topic
+        if name.startswith("lander."):
+            assert all("description" in p for p in body["properties"].values()), topic
+    log = read_log(lossless_log[0])
+    calibration = log.topic("/camera/calibration")
+    intr = _mission().camera.intrinsics
+    assert calibration and calibration[0]["K"][0] == intr.fx_px and calibration[0]["frame_id"] == "camera"
+    tf = {(t["parent_frame_id"], t["child_frame_id"]): t for t in log.topic("/tf")[0]["transforms"]}
+    q = tf[("map", "world")]["rotation"]
+    rot = rot_from_quaternion(q["w"], q["x"], q["y"], q["z"])
+    assert np.allclose(rot @ [0.0, 0.0, 1.0], [0.0, 0.0, -1.0])  # NED down is the z-up view's down
+    assert np.allclose(rot @ [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])  # north is ENU's y
+    assert ("uav", "camera") in tf
 
 
 def test_replay_of_an_unchanged_run_diverges_by_exactly_zero(lossless_log: tuple[Path, RunResult]) -> None:
@@ -453,3 +529,43 @@ def test_an_mjpeg_cameras_own_jpegs_are_recorded_and_replay_exactly(tmp_path: Pa
     report = replay(log, source="frames")
     assert report.frames_reprocessed == result.frames
     assert report.diverged_ticks == 0 and report.max_setpoint_diff_mps == 0.0
+
+
+def test_the_shipped_foxglove_layout_names_only_channels_and_fields_that_exist() -> None:
+    import re
+
+    from lander.record.jsonschemas import FOXGLOVE, LANDER
+
+    layout = json.loads((ROOT / "docs/foxglove/lander-layout.json").read_text())
+    schemas = {**FOXGLOVE, **LANDER}
+    topics = {**TOPICS, "/camera/image": "foxglove.CompressedImage"}
+
+    def field_exists(schema: dict[str, Any], parts: list[str]) -> bool:
+        for part in parts:
+            name = re.sub(r"\[\d+\]$", "", part)
+            props = schema.get("properties") or {}
+            if name not in props:
+                return False
+            schema = props[name]
+            if part != name:  # an index into an array
+                if "array" not in schema.get("type", []):
+                    return False
+                schema = schema.get("items", {})
+        return True
+
+    checked = 0
+    for panel, config in layout["configById"].items():
+        for path in config.get("paths", []):
+            topic, *fields = path["value"].split(".")
+            assert topic in topics, (panel, topic)
+            assert field_exists(schemas[topics[topic]], fields), (panel, path["value"])
+            checked += 1
+        for topic in config.get("topics", {}):
+            assert topic in topics, (panel, topic)
+        image = config.get("imageMode", {})
+        for topic in [image.get("imageTopic"), image.get("calibrationTopic"), *image.get("annotations", {})]:
+            assert topic is None or topic in topics, (panel, topic)
+    assert checked >= 8
+    # every panel placed in the layout tree is configured, and the other way round
+    placed = set(re.findall(r'"([A-Za-z0-9]+![a-z0-9]+)"', json.dumps(layout["layout"])))
+    assert placed == set(layout["configById"])

@@ -31,7 +31,7 @@ from mcap.writer import CompressionType, Writer
 from lander import __version__
 from lander.camera.base import Frame
 from lander.config import MissionConfig
-from lander.frames import Attitude, quaternion_from_rpy
+from lander.frames import ROT_ENU_NED, Attitude, quaternion_from_rot, quaternion_from_rpy
 from lander.perception.frame import FrameResult
 from lander.pipeline import TickInputs, TickOutput
 from lander.record import protobuf
@@ -80,9 +80,18 @@ def _ns(t_s: float) -> int:
     return max(0, int(round(t_s * 1e9)))
 
 
-def _stamp(t_s: float) -> dict[str, int]:
-    ns = _ns(t_s)
+def _stamp_of_ns(ns: int) -> dict[str, int]:
     return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+
+def _quat_of(rot: Any) -> dict[str, float]:
+    w, x, y, z = quaternion_from_rot(rot)
+    return {"x": x, "y": y, "z": z, "w": w}
+
+
+# Foxglove's 3D view is z-up: a root frame `map` (ENU) holds the NED `world` frame, so a view
+# fixed to `map` shows the drone above the ground.
+_MAP_TO_WORLD = _quat_of(ROT_ENU_NED)
 
 
 def _quat(yaw_rad: float, roll_rad: float = 0.0, pitch_rad: float = 0.0) -> dict[str, float]:
@@ -124,6 +133,12 @@ class McapRecorder:
         self._jpeg_params = [int(cv2.IMWRITE_JPEG_QUALITY), mission.recording.jpeg_quality]
         self._frame_count = 0
         self._tick_seq = 0
+        # log times and Foxglove timestamps are wall-clock (lander's clock stays in the bodies'
+        # time_s): in flight the offset from the monotonic clock; the lockstep simulator's clock
+        # starts at 0 and is re-based at run start
+        self._clock_offset_ns = time.time_ns() - time.monotonic_ns()
+        self._last_calibration_s = -math.inf
+        self._camera_to_body = _camera_transform(mission)
 
     @classmethod
     def open(
@@ -184,6 +199,8 @@ class McapRecorder:
             },
         )
         writer.add_metadata("mission", {"json": mission.model_dump_json()})
+        # the flight's clock against the wall (a lockstep run re-bases it in its `run` record)
+        writer.add_metadata("clock", {"offset_ns": str(rec._clock_offset_ns)})
         writer.add_metadata(
             "calibration",
             {
@@ -352,8 +369,16 @@ class McapRecorder:
     def _add_encoded(
         self, topic: str, log_s: float, publish_s: float, data: bytes, sequence: int = 0
     ) -> None:
-        self._writer.add_message(self._channels[topic], _ns(log_s), data, _ns(publish_s), sequence)
+        self._writer.add_message(
+            self._channels[topic], self._wall_ns(log_s), data, self._wall_ns(publish_s), sequence
+        )
         self.messages += 1
+
+    def _wall_ns(self, t_s: float) -> int:
+        return max(0, _ns(t_s) + self._clock_offset_ns) if math.isfinite(t_s) else 0
+
+    def _stamp(self, t_s: float) -> dict[str, int]:
+        return _stamp_of_ns(self._wall_ns(t_s))
 
     def _write(self, item: tuple[Any, ...]) -> None:
         kind = item[0]
@@ -390,7 +415,7 @@ class McapRecorder:
                 t,
                 t,
                 {
-                    "timestamp": _stamp(t),
+                    "timestamp": self._stamp(t),
                     "level": _LOG_LEVELS.get(level, 2),
                     "message": text,
                     "name": "lander",
@@ -400,13 +425,20 @@ class McapRecorder:
             )
         elif kind == "run":
             _, start_s, run_kind, seed = item
+            if run_kind != "live":  # simulated time, from 0: dated from now
+                self._clock_offset_ns = time.time_ns() - _ns(start_s)
             self._writer.add_metadata(
                 "run",
-                {"start_time_s": repr(start_s), "kind": run_kind, "seed": "" if seed is None else str(seed)},
+                {
+                    "start_time_s": repr(start_s),
+                    "kind": run_kind,
+                    "seed": "" if seed is None else str(seed),
+                    "clock_offset_ns": str(self._clock_offset_ns),
+                },
             )
 
     def _write_image(self, frame: Frame, result: FrameResult) -> None:
-        stamp_ns = _ns(frame.capture_time_s)
+        stamp_ns = self._wall_ns(frame.capture_time_s)
         image = np.ascontiguousarray(frame.image)
         if frame.jpeg is not None:
             # the camera's own JPEG, which perception's image was decoded from: stored as it came
@@ -424,7 +456,8 @@ class McapRecorder:
             data = protobuf.compressed_image(stamp_ns, "camera", buf.data.cast("B"), "jpeg")
         # the frame's sequence rides in the MCAP message's own sequence field: Foxglove's schema has none
         self._add_encoded(IMAGE_TOPIC, frame.received_s, frame.capture_time_s, data, frame.sequence)
-        stamp = _stamp(frame.capture_time_s)
+        stamp = self._stamp(frame.capture_time_s)
+        self._calibration(frame.capture_time_s, stamp)
         green = {"r": 0.1, "g": 0.9, "b": 0.2, "a": 1.0}
         polys, texts = [], []
         for m in result.markers:
@@ -454,9 +487,36 @@ class McapRecorder:
             "/camera/markers",
             frame.received_s,
             frame.capture_time_s,
-            {"circles": [], "points": polys, "texts": texts},
+            {"timestamp": stamp, "circles": [], "points": polys, "texts": texts, "metadata": []},
         )
         self.frames_written += 1
+
+    def _calibration(self, t_s: float, stamp: dict[str, int]) -> None:
+        """The camera's intrinsics as foxglove.CameraCalibration, once a second beside the images:
+        Foxglove then projects the image into the 3D scene and draws the camera's frustum."""
+        if t_s - self._last_calibration_s < 1.0:
+            return
+        self._last_calibration_s = t_s
+        intr = self._mission.camera.intrinsics
+        k = [intr.fx_px, 0.0, intr.cx_px, 0.0, intr.fy_px, intr.cy_px, 0.0, 0.0, 1.0]
+        d = list(intr.distortion)
+        model = "rational_polynomial" if len(d) >= 8 else "plumb_bob"
+        self._add(
+            "/camera/calibration",
+            t_s,
+            t_s,
+            {
+                "timestamp": stamp,
+                "frame_id": "camera",
+                "width": intr.width_px,
+                "height": intr.height_px,
+                "distortion_model": model,
+                "D": d if d else [0.0] * 5,
+                "K": k,
+                "R": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+                "P": [k[0], 0.0, k[2], 0.0, 0.0, k[4], k[5], 0.0, 0.0, 0.0, 1.0, 0.0],
+            },
+        )
 
     def _write_tick(
         self,
@@ -528,12 +588,29 @@ class McapRecorder:
         self._add("/control/internals", t, t, internals)
         est = rec.estimate
         tel = inputs.telemetry
-        transforms = []
+        stamp = self._stamp(t)
+        translation, rotation = self._camera_to_body
+        transforms = [
+            {
+                "timestamp": stamp,
+                "parent_frame_id": "map",
+                "child_frame_id": "world",
+                "translation": {"x": 0.0, "y": 0.0, "z": 0.0},
+                "rotation": _MAP_TO_WORLD,
+            },
+            {
+                "timestamp": stamp,
+                "parent_frame_id": "uav",
+                "child_frame_id": "camera",
+                "translation": translation,
+                "rotation": rotation,
+            },
+        ]
         if all(math.isfinite(x) for x in tel.position_ned_m):
             a = tel.attitude
             transforms.append(
                 {
-                    "timestamp": _stamp(t),
+                    "timestamp": self._stamp(t),
                     "parent_frame_id": "world",
                     "child_frame_id": "uav",
                     "translation": _vec(tel.position_ned_m),
@@ -568,18 +645,17 @@ class McapRecorder:
             )
             yaw = math.radians(est.yaw_ned_deg) if est.yaw_ned_deg is not None else 0.0
             pose = {"position": _vec(est.position_ned_m), "orientation": _quat(yaw)}
-            self._add("/pad/pose", t, t, {"timestamp": _stamp(t), "frame_id": "world", "pose": pose})
+            self._add("/pad/pose", t, t, {"timestamp": self._stamp(t), "frame_id": "world", "pose": pose})
             transforms.append(
                 {
-                    "timestamp": _stamp(t),
+                    "timestamp": self._stamp(t),
                     "parent_frame_id": "world",
                     "child_frame_id": "pad_estimate",
                     "translation": pose["position"],
                     "rotation": pose["orientation"],
                 }
             )
-        if transforms:
-            self._add("/tf", t, t, {"transforms": transforms})
+        self._add("/tf", t, t, {"transforms": transforms})
         self._add(
             "/timing",
             t,
@@ -604,7 +680,7 @@ class McapRecorder:
             t,
             t,
             {
-                "timestamp": _stamp(t),
+                "timestamp": self._stamp(t),
                 "frame_id": "world",
                 "pose": {"position": _vec(view.position_ned_m), "orientation": _quat(yaw, roll, pitch)},
             },
@@ -614,11 +690,21 @@ class McapRecorder:
             t,
             t,
             {
-                "timestamp": _stamp(t),
+                "timestamp": self._stamp(t),
                 "frame_id": "world",
                 "pose": {"position": _vec(view.pad_ned_m), "orientation": _quat(view.pad_heading_rad)},
             },
         )
+
+
+def _camera_transform(mission: MissionConfig) -> tuple[dict[str, float], dict[str, float]]:
+    """The camera's optical frame in the body (FRD) frame, from the mount: Foxglove's `uav` →
+    `camera` transform."""
+    from lander.frames import CameraMount
+
+    m = mission.camera.mount
+    mount = CameraMount.from_config(m.position_frd_m, m.tilt_rpy_deg)
+    return _vec(mount.position_frd_m), _quat_of(mount.rot_frd_cam)
 
 
 def _raw_frames(mission: MissionConfig) -> bool:

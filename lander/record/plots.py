@@ -79,10 +79,14 @@ def _start_s(log: FlightLog) -> float:
     return 0.0
 
 
-def _poses(bodies: list[dict[str, Any]], start: float) -> tuple[Vec, Vec]:
+def _poses(bodies: list[dict[str, Any]], start: float, offset_ns: int) -> tuple[Vec, Vec]:
+    """Truth poses, their wall-clock stamps taken back to lander's clock."""
     if not bodies:
         return np.zeros(0), np.zeros((0, 3))
-    t = np.array([b["timestamp"]["sec"] + b["timestamp"]["nsec"] * 1e-9 - start for b in bodies])
+    ns = np.array(
+        [b["timestamp"]["sec"] * 1_000_000_000 + b["timestamp"]["nsec"] - offset_ns for b in bodies]
+    )
+    t = ns * 1e-9 - start
     xyz = np.array([[b["pose"]["position"][k] for k in ("x", "y", "z")] for b in bodies], np.float64)
     return t, xyz
 
@@ -92,8 +96,8 @@ def flight_of(log: FlightLog) -> Flight:
     ticks = log.ticks
     tel = [k["telemetry"] for k in ticks]
     est = log.topic("/estimator/state")
-    uav_t, uav = _poses(log.topic("/truth/uav"), start)
-    ugv_t, ugv = _poses(log.topic("/truth/ugv"), start)
+    uav_t, uav = _poses(log.topic("/truth/uav"), start, log.clock_offset_ns)
+    ugv_t, ugv = _poses(log.topic("/truth/ugv"), start, log.clock_offset_ns)
     transitions = [{**tr, "t_s": float(tr["time_s"]) - start} for tr in log.topic("/fsm/transition") if tr]
     sent = [k.get("sent") or k.get("setpoint") for k in ticks]
     tel_t = np.array([float(k["time_s"]) for k in ticks])

@@ -50,6 +50,16 @@ class FlightLog:
         return float(run["start_time_s"])
 
     @property
+    def clock_offset_ns(self) -> int:
+        """Wall clock minus lander's clock, ns: log times and Foxglove timestamps are wall-clock,
+        the bodies' ``time_s`` lander's own (0 in logs from before wall-clock log times)."""
+        for name, key in (("run", "clock_offset_ns"), ("clock", "offset_ns")):
+            value = self.metadata.get(name, {}).get(key)
+            if value:
+                return int(value)
+        return 0
+
+    @property
     def end_time_s(self) -> float | None:
         ticks = self.ticks
         return float(ticks[-1]["time_s"]) if ticks else None
