@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import os
 import statistics
 import sys
 import time
@@ -16,7 +18,9 @@ from lander.perception.frame import Perception
 from lander.sim.lockstep import run_landing
 from tests.perception_scenes import make_scenes
 
-LIVE_PAIRS = 3  # interleaved plain/recorded flights per camera kind (~20 s each)
+LIVE_PAIRS = int(
+    os.environ.get("LIVE_PAIRS", "3")
+)  # interleaved plain/recorded flights per camera kind (~20 s each)
 
 
 def _best_of(fn, repeats: int = 5) -> float:  # type: ignore[no-untyped-def]
@@ -229,6 +233,93 @@ def bench_live_recording() -> None:
     )
 
 
+def bench_live_foxglove() -> None:
+    """`lander fly --live` against the same flight without it, both recorded, interleaved pairs
+    against the fake PX4 in its own process, with a Foxglove WebSocket client subscribed to every
+    channel (images included) while it flies: what serving live costs the control loop."""
+    import asyncio
+    import signal
+    import subprocess
+    import tempfile
+
+    from lander.record.live import LiveServer
+    from lander.record.mcap_recorder import McapRecorder
+    from lander.wiring import build_flight
+
+    root = Path(__file__).resolve().parents[1]
+    source = root / "missions/sim-stationary.yaml"
+    base = load_mission(source)
+    assert base.sim is not None
+    mission = _with(base.model_copy(update={"sim": base.sim.model_copy(update={"vehicle": "external"})}))
+
+    def fly(record: Path, live: bool) -> tuple[dict[str, float], int]:
+        vehicle = subprocess.Popen(
+            [sys.executable, "-m", "lander.cli", "sim-vehicle", "--config", str(source)],
+            cwd=root,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        server = LiveServer(port=0, host="127.0.0.1") if live else None
+        # the viewer in a process of its own, as Foxglove is: not competing for this one's GIL
+        client = (
+            subprocess.Popen(
+                [sys.executable, "-m", "tests.foxglove_client", server.url, os.environ.get("LIVE_SKIP", "")],
+                cwd=root,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.DEVNULL,
+                text=True,
+            )
+            if server is not None and os.environ.get("LIVE_CLIENT", "1") == "1"
+            else None
+        )
+        try:
+            recorder = McapRecorder.open(record, mission, live=server)
+
+            async def go():  # type: ignore[no-untyped-def]
+                recorder.start()
+                try:
+                    return await build_flight(mission, recorder=recorder).run()
+                finally:
+                    await recorder.close()
+
+            summary = asyncio.run(go())
+        finally:
+            served = 0
+            if client is not None:
+                client.send_signal(signal.SIGTERM)
+                out, _ = client.communicate(timeout=30)
+                served = sum(json.loads(out or "{}").values())
+            if server is not None:
+                server.stop()
+            vehicle.send_signal(signal.SIGINT)
+            vehicle.wait()
+        assert summary.cpu_per_tick_s is not None and summary.frame_to_setpoint_p95_s is not None
+        return {
+            "cpu per tick": summary.cpu_per_tick_s,
+            "frame→setpoint p95": summary.frame_to_setpoint_p95_s,
+            "setpoint period": 1.0 / (summary.setpoint_rate_hz or 1.0),
+            "event-loop lag p99": summary.loop_lag_p99_s,
+        }, served
+
+    plain: list[dict[str, float]] = []
+    live: list[dict[str, float]] = []
+    served = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(LIVE_PAIRS):
+            plain.append(fly(Path(tmp) / "plain.mcap", False)[0])
+            figures, n = fly(Path(tmp) / "live.mcap", True)
+            live.append(figures)
+            served.append(n)
+    parts = []
+    for key in plain[0]:
+        ratio = statistics.median(x[key] for x in live) / max(statistics.median(x[key] for x in plain), 1e-9)
+        parts.append(f"{key} {ratio:.3f}x")
+    print(
+        f"Foxglove live (a client subscribed to every channel, {statistics.median(served):.0f} messages "
+        f"served a flight), {LIVE_PAIRS} pairs of recorded flights, live / not (medians): " + ", ".join(parts)
+    )
+
+
 def bench_campaign_executors(runs: int = 12) -> None:
     """Runs per minute of each executor on this machine's cores, and each one's cost per run
     against the same runs in a plain loop: start-up (pool, Ray, shipping the cells, loading the
@@ -289,8 +380,12 @@ def main() -> int:
     bench_sim_speed()
     bench_recording()
     bench_campaign_executors()
+    if "live" in sys.argv:
+        bench_live_foxglove()
+        return 0
     if "--quick" not in sys.argv:
         bench_live_recording()
+        bench_live_foxglove()
     return 0
 
 

@@ -158,10 +158,25 @@ def cmd_fly(args: argparse.Namespace) -> int:
     if not _preflight_ok(mission, args.config):
         _err("not flying: fix the mission first (nothing was connected)")
         return EXIT_BAD_INPUT
+    if args.live is not None and args.no_record:
+        _err("--live serves what is recorded: drop --no-record")
+        return EXIT_BAD_INPUT
     configure_logging(json_lines=True if args.json_logs else None)
     record_path: str | None = None
     recorder = None
-    if not args.no_record and (args.record or mission.recording.enabled):
+    live = None
+    if args.live is not None:
+        from lander.record.live import LiveError, LiveServer
+
+        try:
+            live = LiveServer(port=args.live)
+        except LiveError as exc:
+            _err(str(exc))
+            return EXIT_BAD_INPUT
+        print(
+            f"Foxglove live on {live.url}: in Foxglove, Open connection > Foxglove WebSocket", file=sys.stderr
+        )
+    if args.live is not None or (not args.no_record and (args.record or mission.recording.enabled)):
         from lander.record.mcap_recorder import McapRecorder, RecorderError
 
         if args.record:
@@ -170,9 +185,11 @@ def cmd_fly(args: argparse.Namespace) -> int:
             stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
             record_path = str(Path(mission.recording.directory) / f"{stamp}-{mission.name}.mcap")
         try:
-            recorder = McapRecorder.open(record_path, mission, source_file=args.config)
+            recorder = McapRecorder.open(record_path, mission, source_file=args.config, live=live)
         except RecorderError as exc:
             _err(str(exc))
+            if live is not None:
+                live.stop()
             return EXIT_BAD_INPUT
 
     async def run() -> int:
@@ -184,6 +201,8 @@ def cmd_fly(args: argparse.Namespace) -> int:
         finally:
             if recorder is not None:
                 await recorder.close()
+            if live is not None:
+                live.stop()
         if recorder is not None:
             summary.record_path = record_path
             summary.message = summary.message or ""
@@ -348,6 +367,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-record", action="store_true", help="record nothing")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--json-logs", action="store_true", help="log JSON lines even on a terminal")
+    p.add_argument(
+        "--live",
+        nargs="?",
+        type=int,
+        const=8765,
+        metavar="PORT",
+        help="serve the flight's channels to Foxglove live over WebSocket while flying (default port 8765)",
+    )
     p.set_defaults(func=cmd_fly)
 
     p = sub.add_parser(

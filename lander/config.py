@@ -732,6 +732,12 @@ class RecordingConfig(_Model):
     directory: str = "runs"
     jpeg_quality: Annotated[int, Field(ge=1, le=100)] = 80
     frame_every_n: Annotated[int, Field(ge=1)] = Field(1, description="record every Nth frame's image")
+    live_image_every_n: Annotated[int, Field(ge=1)] = Field(
+        3,
+        description="`lander fly --live`: serve every Nth recorded image to Foxglove (3: 10 Hz from a 30 Hz "
+        "camera; every image costs the flight's frame-to-setpoint latency on a small computer, "
+        "docs/results.md); every other channel is served in full",
+    )
     lossless_frames: bool = Field(
         False,
         description="record the camera's own pixels (foxglove.RawImage, uncompressed: 12 MB/s at "

@@ -43,6 +43,7 @@ from lander.record.codec import (
     telemetry_to_json,
     transition_to_json,
 )
+from lander.record.live import LiveServer
 from lander.record.schemas import FORMAT_VERSION, IMAGE_TOPIC, TOPICS, image_schema, schema_bytes
 from lander.sim.camera import CameraView
 from lander.telemetry import Setpoint, Telemetry
@@ -54,6 +55,10 @@ _FRAME_QUEUE = 64
 # The writer's own timer: records wait at most this long in memory.  Each wake-up has a fixed cost
 # (caches gone cold, the GIL handed over): live, at 20 ms they were a third of the writer's CPU.
 _DRAIN_EVERY_S = 0.25
+# Serving Foxglove live, a tick's messages go out as they come: a quarter second's batch at once
+# woke the SDK's sender threads and the viewer together, and on two cores that burst doubled the
+# frame-to-setpoint latency's p95 (make bench: 2.09x at 0.25 s, 0.91x at 1/30 s).
+_LIVE_DRAIN_EVERY_S = 1.0 / 30.0
 _LOG_LEVELS = {"debug": 1, "info": 2, "warning": 3, "error": 4}
 
 
@@ -139,6 +144,9 @@ class McapRecorder:
         self._clock_offset_ns = time.time_ns() - time.monotonic_ns()
         self._last_calibration_s = -math.inf
         self._camera_to_body = _camera_transform(mission)
+        self._live: LiveServer | None = None
+        self._live_images = 0
+        self._live_image_every_n = mission.recording.live_image_every_n
 
     @classmethod
     def open(
@@ -147,16 +155,18 @@ class McapRecorder:
         mission: MissionConfig,
         source_file: str | None = None,
         drop_frames: bool = True,
+        live: LiveServer | None = None,
     ) -> McapRecorder:
         """A recorder on a new file.  ``drop_frames=False`` (lockstep: no real time to keep) makes
-        the caller write every record itself instead of queueing it for the writer thread."""
+        the caller write every record itself instead of queueing it for the writer thread.  With
+        ``live``, every message written is also served to Foxglove live (record/live.py)."""
         p = Path(path)
         try:
             p.parent.mkdir(parents=True, exist_ok=True)
             stream = p.open("wb")
         except OSError as exc:
             raise RecorderError(f"cannot record to {p}: {exc.strerror or exc}") from exc
-        return cls.open_stream(stream, p, mission, source_file, drop_frames)
+        return cls.open_stream(stream, p, mission, source_file, drop_frames, live)
 
     @classmethod
     def open_stream(
@@ -166,6 +176,7 @@ class McapRecorder:
         mission: MissionConfig,
         source_file: str | None = None,
         drop_frames: bool = True,
+        live: LiveServer | None = None,
     ) -> McapRecorder:
         """A recorder on an open binary stream (``path`` names it in messages)."""
         p = path
@@ -183,9 +194,14 @@ class McapRecorder:
         for topic, schema in TOPICS.items():
             schema_id = writer.register_schema(schema, "jsonschema", schema_bytes(schema))
             rec._channels[topic] = writer.register_channel(topic, "json", schema_id)
+            if live is not None:
+                live.add_channel(topic, "json", schema, "jsonschema", schema_bytes(schema))
         image = image_schema(raw_frames)
         schema_id = writer.register_schema(image, "protobuf", protobuf.schema_data(image))
         rec._channels[IMAGE_TOPIC] = writer.register_channel(IMAGE_TOPIC, "protobuf", schema_id)
+        if live is not None:
+            live.add_channel(IMAGE_TOPIC, "protobuf", image, "protobuf", protobuf.schema_data(image))
+        rec._live = live
         intr = mission.camera.intrinsics
         writer.add_metadata(
             "lander",
@@ -329,7 +345,7 @@ class McapRecorder:
     def _run(self) -> None:
         done = False
         while not done:
-            done = self._closing.wait(_DRAIN_EVERY_S)
+            done = self._closing.wait(_DRAIN_EVERY_S if self._live is None else _LIVE_DRAIN_EVERY_S)
             records, frames = self._records, self._frames
             while records:
                 self._write_safely(records.popleft())
@@ -369,10 +385,15 @@ class McapRecorder:
     def _add_encoded(
         self, topic: str, log_s: float, publish_s: float, data: bytes, sequence: int = 0
     ) -> None:
-        self._writer.add_message(
-            self._channels[topic], self._wall_ns(log_s), data, self._wall_ns(publish_s), sequence
-        )
+        log_ns = self._wall_ns(log_s)
+        self._writer.add_message(self._channels[topic], log_ns, data, self._wall_ns(publish_s), sequence)
         self.messages += 1
+        if self._live is not None:
+            if topic == IMAGE_TOPIC:
+                self._live_images += 1
+                if (self._live_images - 1) % self._live_image_every_n:
+                    return
+            self._live.publish(topic, log_ns, data)
 
     def _wall_ns(self, t_s: float) -> int:
         return max(0, _ns(t_s) + self._clock_offset_ns) if math.isfinite(t_s) else 0
