@@ -264,12 +264,25 @@ def cmd_replay(args: argparse.Namespace) -> int:
     print(f"replayed {report.ticks} ticks from {report.source} at {report.replay_speed_x:.1f}x real time")
     if report.source == "frames":
         print(f"  {report.frames_reprocessed} frames re-detected, {report.frames_missing} without an image")
-    if report.diverged_ticks == 0:
-        print("  no divergence: every setpoint, phase and transition is as recorded")
+    verdict = report.verdict(args.tolerance_mps)
+    if verdict == "exact":
+        print("  exact: every setpoint, phase and transition is as recorded")
+    elif verdict == "within tolerance":
+        print(
+            f"  within tolerance: every phase and transition as recorded; setpoints differ by at most "
+            f"{report.max_setpoint_diff_mps:.2g} m/s (tolerance {args.tolerance_mps:g} m/s) on "
+            f"{report.diverged_ticks} of {report.ticks} ticks"
+            + (
+                ": frames decoded again from JPEG differ in their last bits"
+                if report.source == "frames"
+                else ""
+            )
+        )
     else:
         print(
-            f"  {report.diverged_ticks} ticks diverge, first at {report.first_divergence_s:.3f} s "
-            f"({report.first_divergence}); largest setpoint difference {report.max_setpoint_diff_mps:.4f} m/s"
+            f"  DIVERGED: {report.diverged_ticks} ticks differ ({report.decision_ticks} in phase, command or "
+            f"transition), first at {report.first_divergence_s:.3f} s ({report.first_divergence}); largest "
+            f"setpoint difference {report.max_setpoint_diff_mps:.4f} m/s"
         )
     return 0
 
@@ -352,8 +365,22 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("replay", help="replay a flight log through the pipeline and report divergence")
     p.add_argument("log")
     p.add_argument("--config", help="replay with this mission config instead of the recorded one")
-    p.add_argument("--from", dest="source", choices=["detections", "frames"], default="detections")
-    p.add_argument("--json", action="store_true")
+    p.add_argument(
+        "--from",
+        dest="source",
+        choices=["detections", "frames"],
+        default="detections",
+        help="replay the recorded detections, or run perception again on the recorded frames "
+        "(default %(default)s)",
+    )
+    p.add_argument(
+        "--tolerance-mps",
+        type=float,
+        default=1e-3,
+        help="setpoint difference still 'within tolerance' when every decision is the same "
+        "(default %(default)s m/s)",
+    )
+    p.add_argument("--json", action="store_true", help="print the report as one JSON object")
     p.set_defaults(func=cmd_replay)
 
     p = sub.add_parser("plot", help="draw a flight log's figures (PNG) and a one-page summary (PNG and PDF)")

@@ -6,6 +6,7 @@ from __future__ import annotations
 import errno
 import io
 import json
+import math
 import os
 import signal
 import subprocess
@@ -255,6 +256,23 @@ def test_jpeg_frames_replay_reports_the_divergence(jpeg_log: Path) -> None:
     frames = replay(log, source="frames")
     assert frames.frames_reprocessed > 0  # ran; JPEG changes what the detector sees
     assert frames.ticks == len(log.ticks)
+    # reported against a tolerance, not as a failure: the same decisions, setpoints a hair apart
+    assert replay(log, source="detections").verdict() == "exact"
+    if frames.diverged_ticks:
+        assert frames.verdict() in ("within tolerance", "diverged")
+        assert frames.verdict(tolerance_mps=math.inf) == (
+            "within tolerance" if frames.decision_ticks == 0 else "diverged"
+        )
+
+
+def test_replay_with_another_config_is_reported_as_diverged(lossless_log: tuple[Path, RunResult]) -> None:
+    log = read_log(lossless_log[0])
+    m = _mission(lossless=True)
+    changed = m.model_copy(update={"controller": m.controller.model_copy(update={"contact_speed_mps": 1.2})})
+    report = replay(log, changed)
+    assert (
+        report.verdict() == "diverged" and report.decision_ticks >= 0 and report.max_setpoint_diff_mps > 0.1
+    )
 
 
 def test_truncated_and_corrupt_logs(lossless_log: tuple[Path, RunResult], tmp_path: Path) -> None:

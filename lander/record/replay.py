@@ -38,11 +38,23 @@ class ReplayReport:
     frames_missing: int = 0
     truncated: str | None = None
     first_divergence: str | None = None
+    decision_ticks: int = 0  # ticks whose phase, command or transition differ
+
+    def verdict(self, tolerance_mps: float = 1e-3) -> str:
+        """exact; within tolerance (the same decisions, setpoints within ``tolerance_mps``: what
+        re-decoding JPEG frames leaves); or diverged."""
+        if self.diverged_ticks == 0:
+            return "exact"
+        if self.decision_ticks == 0 and self.max_setpoint_diff_mps <= tolerance_mps:
+            return "within tolerance"
+        return "diverged"
 
     def as_json(self) -> dict[str, Any]:
         return {
+            "verdict": self.verdict(),
             "ticks": self.ticks,
             "diverged_ticks": self.diverged_ticks,
+            "decision_ticks": self.decision_ticks,
             "max_setpoint_diff_mps": self.max_setpoint_diff_mps,
             "first_divergence_s": self.first_divergence_s,
             "replay_speed_x": self.replay_speed_x,
@@ -105,7 +117,7 @@ def replay(log: FlightLog, mission: MissionConfig | None = None, source: str = "
         perceived, reprocessed, missing = _reperceive(log, mission)
     recorded = {int(d["sequence"]): d for d in log.topic("/perception/detection")}
     pipeline = LandingPipeline(mission, start_time_s=log.start_time_s)
-    diverged = 0
+    diverged = decisions = 0
     max_diff = 0.0
     first_s: float | None = None
     first_what: str | None = None
@@ -131,6 +143,7 @@ def replay(log: FlightLog, mission: MissionConfig | None = None, source: str = "
             and (tr.target.value != recorded_tr["to"] or tr.event.value != recorded_tr["event"])
         )
         phase_differs = out.phase.value != tick["phase"] or out.command.value != tick["command"]
+        decisions += transition_differs or phase_differs
         if diff > 0.0 or transition_differs or phase_differs:
             diverged += 1
             if first_s is None:
@@ -156,4 +169,5 @@ def replay(log: FlightLog, mission: MissionConfig | None = None, source: str = "
         frames_missing=missing,
         truncated=log.truncated,
         first_divergence=first_what,
+        decision_ticks=decisions,
     )
