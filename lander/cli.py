@@ -202,6 +202,7 @@ def cmd_fly(args: argparse.Namespace) -> int:
             if recorder is not None:
                 await recorder.close()
             if live is not None:
+                await asyncio.sleep(0.5)  # the last messages on their way to the viewers
                 live.stop()
         if recorder is not None:
             summary.record_path = record_path

@@ -259,8 +259,13 @@ def test_compare_flags_a_weakened_controller(small: tuple[Path, Path], tmp_path:
     flagged = {t.metric for t in result.regressions}
     assert "touchdown_error_m" in flagged, [t.detail for t in result.tests]
     assert main(["campaign", "compare", str(base_dir), str(weak_dir)]) == 1
-    # the other way round it is an improvement, and the gate passes
-    assert main(["campaign", "compare", str(weak_dir), str(base_dir)]) == 0
+    # the other way round the error regressions are improvements (the weakened controller lands
+    # the 0.5 m/s robot sooner since the final descent's flare, so time is not one-sided), and
+    # a campaign compared with itself passes the gate
+    reverse = compare(weak_dir, base_dir)
+    assert "touchdown_error_m" not in {t.metric for t in reverse.regressions}
+    assert "touchdown_error_m" in {t.metric for t in reverse.improvements}
+    assert main(["campaign", "compare", str(base_dir), str(base_dir)]) == 0
 
 
 def test_a_missing_or_damaged_directory_is_a_clear_message(

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import time
 from pathlib import Path
 
 import jsonschema
@@ -42,6 +43,7 @@ def test_a_live_flight_is_served_to_a_foxglove_client(tmp_path: Path) -> None:
 
     try:
         summary = asyncio.run(go())
+        time.sleep(1.0)  # the last messages still on their way to the viewer
     finally:
         received = client.finish()
         live.stop()
