@@ -101,6 +101,9 @@ def test_final_descent_slows_to_the_contact_speed_before_the_feet_touch() -> Non
     assert final_descent_speed_mps(c, 0.0) == pytest.approx(c.contact_speed_mps)
     # descending fast, the setpoint slows a response time earlier
     assert final_descent_speed_mps(c, 0.6, down_mps=1.2) < final_descent_speed_mps(c, 0.6)
+    # no vertical speed or height known: the slow end, never NaN
+    assert final_descent_speed_mps(c, 0.6, down_mps=math.nan) == c.contact_speed_mps
+    assert final_descent_speed_mps(c, math.nan) == c.contact_speed_mps
 
 
 def test_thesis_constant_speed_descent_is_the_contact_speed_at_the_commit_speed() -> None:

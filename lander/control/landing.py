@@ -76,6 +76,8 @@ def final_descent_speed_mps(cfg: ControllerConfig, height_m: float, down_mps: fl
     """The committed descent: at most the commit speed, slowing at a constant deceleration to the
     contact speed (v² = v_contact² + 2·a·(h − h_end)) and holding it to the roof.  The height is
     taken where the vehicle will be one response time from now, so the setpoint leads the lag."""
+    if not (math.isfinite(down_mps) and math.isfinite(height_m)):  # no telemetry: the slow end
+        return cfg.contact_speed_mps
     ahead_m = height_m - max(down_mps, 0.0) * cfg.vertical_response_s
     above_m = max(ahead_m - _flare_end_m(cfg), 0.0)
     v = math.sqrt(cfg.contact_speed_mps**2 + 2.0 * cfg.final_deceleration_mps2 * above_m)
