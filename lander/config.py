@@ -1019,4 +1019,12 @@ def mission_from_data(data: Any, path: str | Path, node: yaml.Node | None = None
 
 
 def mission_schema() -> dict[str, Any]:
-    return MissionConfig.model_json_schema()
+    """The mission file's JSON Schema, as files are written: ``pad`` may name a pad file (relative
+    to the mission), which loading replaces with its contents."""
+    schema = MissionConfig.model_json_schema()
+    pad = schema["properties"]["pad"]
+    schema["properties"]["pad"] = {
+        "anyOf": [{"type": "string", "description": "a pad file (YAML), relative to the mission file"}, pad],
+        "description": "the marker layout on the robot's roof: a pad file, or the layout itself",
+    }
+    return schema

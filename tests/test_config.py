@@ -170,3 +170,22 @@ def test_config_check_refuses_a_video_of_another_size_than_the_calibration(
     mission = _write(tmp_path, f"camera: {{source: {video}}}\n")  # the default 848x480 intrinsics
     assert main(["config", "check", str(mission)]) == 2
     assert "has 640x480 frames but camera.intrinsics is for 848x480" in capsys.readouterr().err
+
+
+def test_the_schema_validates_every_shipped_mission() -> None:
+    import jsonschema
+    import yaml
+
+    from lander.config import mission_schema
+
+    validator = jsonschema.Draft202012Validator(mission_schema())
+    files = sorted((ROOT / "missions").glob("*.yaml"))
+    assert len(files) >= 20
+    for path in files:
+        errors = [
+            f"{'/'.join(map(str, e.path))}: {e.message}"
+            for e in validator.iter_errors(yaml.safe_load(path.read_text()))
+        ]
+        assert not errors, (path.name, errors)
+    # and it still refuses what the loader refuses
+    assert list(validator.iter_errors({"camera": {"frame_rate_hz": -1}}))
