@@ -184,6 +184,7 @@ def test_every_channel_decodes_against_the_official_schemas(lossless_log: tuple[
     from lander.frames import rot_from_quaternion
 
     decoded: dict[str, int] = {}
+    log_times: list[int] = []
     with lossless_log[0].open("rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
@@ -204,8 +205,7 @@ def test_every_channel_decodes_against_the_official_schemas(lossless_log: tuple[
             else:
                 jsonschema.validate(json.loads(message.data), json.loads(schema.data))
             decoded[channel.topic] = decoded.get(channel.topic, 0) + 1
-            # log times are wall-clock (this run was recorded minutes ago), not the sim's 0 s
-            assert abs(message.log_time - time.time_ns()) < 3600 * 10**9
+            log_times.append(message.log_time)
     assert (set(TOPICS) | {"/camera/image"}) - set(decoded) <= {"/log"}, set(decoded)  # /log: on warnings
     # the lander.* schemas list their fields, with a description for each
     for topic, name in TOPICS.items():
@@ -218,6 +218,13 @@ def test_every_channel_decodes_against_the_official_schemas(lossless_log: tuple[
         if name.startswith("lander."):
             assert all("description" in p for p in body["properties"].values()), topic
     log = read_log(lossless_log[0])
+    # log times are wall-clock, dated from when the file was created (the sim's clock starts at 0
+    # s): lander's clock plus the recorded offset, which is the file's creation date
+    created_ns = int(float(log.metadata["lander"]["created_unix_s"]) * 1e9)
+    assert abs(log.clock_offset_ns - created_ns) < 60 * 10**9
+    assert min(log_times) >= log.clock_offset_ns
+    for log_ns, _, body in log.messages["/fsm/state"][:50]:
+        assert log_ns == log.clock_offset_ns + round(body["time_s"] * 1e9)
     calibration = log.topic("/camera/calibration")
     intr = _mission().camera.intrinsics
     assert calibration and calibration[0]["K"][0] == intr.fx_px and calibration[0]["frame_id"] == "camera"

@@ -22,6 +22,7 @@ from lander.calibration.board import BoardSpec, write_board
 from lander.calibration.files import write_opencv, write_ros
 from lander.calibration.solve import CalibrationError, Limits, calibrate, problems
 from lander.calibration.views import ViewCollector
+from lander.config import CameraConfig
 from lander.printout import Paper, check_dpi
 
 EXIT_BAD_INPUT = 2
@@ -80,13 +81,11 @@ def _folder_frames(folder: Path) -> Frames:
         yield i, np.asarray(img, np.uint8)
 
 
-def _camera_frames(source: str, mission_path: str | None, every: int, duration_s: float) -> Frames:
+def _camera_frames(camera: CameraConfig, source: str, every: int, duration_s: float) -> Frames:
     """Frames of a video file (as fast as they decode) or a live camera (for ``duration_s``)."""
     from lander.camera.opencv_source import OpenCvSource
     from lander.clock import MonotonicClock
-    from lander.config import CameraConfig, load_mission
 
-    camera = load_mission(mission_path).camera if mission_path else CameraConfig()
     camera = camera.model_copy(update={"source": source})
     clock = MonotonicClock()
     live = not Path(source).is_file()
@@ -117,6 +116,7 @@ def cmd_camera(args: argparse.Namespace) -> int:
         return EXIT_BAD_INPUT
     out = Path(args.out)
     guess = None
+    camera = CameraConfig()
     if args.config:
         try:
             mission = load_mission(args.config)
@@ -124,7 +124,8 @@ def cmd_camera(args: argparse.Namespace) -> int:
             for issue in exc.issues:
                 print(str(issue), file=sys.stderr)
             return EXIT_BAD_INPUT
-        intr = mission.camera.intrinsics
+        camera = mission.camera
+        intr = camera.intrinsics
         guess = np.array([[intr.fx_px, 0.0, intr.cx_px], [0.0, intr.fy_px, intr.cy_px], [0.0, 0.0, 1.0]])
     if args.images:
         folder = Path(args.images)
@@ -133,7 +134,7 @@ def cmd_camera(args: argparse.Namespace) -> int:
             return EXIT_BAD_INPUT
         frames: Frames = _folder_frames(folder)
     else:
-        source = args.video or (load_mission(args.config).camera.source if args.config else None)
+        source = args.video or (camera.source if args.config else None)
         if source is None:
             _err("give --video FILE, --images DIR, or --config MISSION (its camera)")
             return EXIT_BAD_INPUT
@@ -143,7 +144,7 @@ def cmd_camera(args: argparse.Namespace) -> int:
         if args.video and not Path(args.video).is_file():
             _err(f"{args.video}: no such video file")
             return EXIT_BAD_INPUT
-        frames = _camera_frames(source, args.config, args.every, args.duration)
+        frames = _camera_frames(camera, source, args.every, args.duration)
     collector: ViewCollector | None = None
     last_report_s = time.monotonic()
     try:

@@ -631,7 +631,7 @@ class McapRecorder:
             a = tel.attitude
             transforms.append(
                 {
-                    "timestamp": self._stamp(t),
+                    "timestamp": stamp,
                     "parent_frame_id": "world",
                     "child_frame_id": "uav",
                     "translation": _vec(tel.position_ned_m),
@@ -666,10 +666,10 @@ class McapRecorder:
             )
             yaw = math.radians(est.yaw_ned_deg) if est.yaw_ned_deg is not None else 0.0
             pose = {"position": _vec(est.position_ned_m), "orientation": _quat(yaw)}
-            self._add("/pad/pose", t, t, {"timestamp": self._stamp(t), "frame_id": "world", "pose": pose})
+            self._add("/pad/pose", t, t, {"timestamp": stamp, "frame_id": "world", "pose": pose})
             transforms.append(
                 {
-                    "timestamp": self._stamp(t),
+                    "timestamp": stamp,
                     "parent_frame_id": "world",
                     "child_frame_id": "pad_estimate",
                     "translation": pose["position"],
