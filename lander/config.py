@@ -36,10 +36,17 @@ class _Model(BaseModel):
 class MarkerConfig(_Model):
     """One square ArUco marker on the pad."""
 
-    id: Annotated[int, Field(ge=0)]
-    side_m: Annotated[float, Field(gt=0.0, le=5.0, description="black square side length")]
-    center_xy_m: Vec2 = Field(description="marker centre in the pad frame (x right, y up on the print)")
-    yaw_deg: Annotated[float, Field(ge=-180.0, le=180.0)] = 0.0
+    id: Annotated[int, Field(ge=0, description="the marker's id in the pad's ArUco dictionary")]
+    side_m: Annotated[float, Field(gt=0.0, le=5.0, description="black square side length, m")]
+    center_xy_m: Vec2 = Field(description="marker centre in the pad frame (x right, y up on the print), m")
+    yaw_deg: Annotated[
+        float,
+        Field(
+            ge=-180.0,
+            le=180.0,
+            description="the marker's rotation in the pad frame, degrees (counter-clockwise on the print)",
+        ),
+    ] = 0.0
 
 
 def _thesis_markers() -> list[MarkerConfig]:
@@ -81,10 +88,17 @@ _DICT_SIZES = {"50": 50, "100": 100, "250": 250, "1000": 1000, "ORIGINAL": 1024}
 class PadConfig(_Model):
     """The marker layout printed on the robot's roof."""
 
-    name: str = "thesis"
-    dictionary: str = "DICT_4X4_1000"
-    markers: list[MarkerConfig] = Field(default_factory=_thesis_markers, min_length=1)
-    print_margin_m: NonNegFloat = Field(0.05, description="white border around the layout when printed")
+    name: str = Field("thesis", description="a name for the layout, shown in logs and on the print")
+    dictionary: str = Field(
+        "DICT_4X4_1000",
+        description="the ArUco (or AprilTag) dictionary the markers are from, as OpenCV names it",
+    )
+    markers: list[MarkerConfig] = Field(
+        default_factory=_thesis_markers,
+        min_length=1,
+        description="the markers, each with its id, side and centre in the pad frame",
+    )
+    print_margin_m: NonNegFloat = Field(0.05, description="white border around the layout when printed, m")
 
     @field_validator("dictionary")
     @classmethod
@@ -122,12 +136,14 @@ class PadConfig(_Model):
 class IntrinsicsConfig(_Model):
     """Pinhole intrinsics in pixels plus OpenCV distortion coefficients."""
 
-    width_px: Annotated[int, Field(gt=0, le=20000)]
-    height_px: Annotated[int, Field(gt=0, le=20000)]
-    fx_px: PositiveFloat
-    fy_px: PositiveFloat
-    cx_px: FiniteFloat
-    cy_px: FiniteFloat
+    width_px: Annotated[int, Field(gt=0, le=20000, description="image width the calibration is for, pixels")]
+    height_px: Annotated[
+        int, Field(gt=0, le=20000, description="image height the calibration is for, pixels")
+    ]
+    fx_px: PositiveFloat = Field(description="focal length along the image x axis, pixels")
+    fy_px: PositiveFloat = Field(description="focal length along the image y axis, pixels")
+    cx_px: FiniteFloat = Field(description="principal point x, pixels from the left edge")
+    cy_px: FiniteFloat = Field(description="principal point y, pixels from the top edge")
     distortion: list[FiniteFloat] = Field(default_factory=list, description="k1 k2 p1 p2 [k3 ...] (OpenCV)")
 
     @field_validator("distortion")
@@ -177,10 +193,13 @@ def _default_intrinsics() -> IntrinsicsConfig:
 class MountConfig(_Model):
     """Body→camera extrinsics. Default: the thesis's camera 0.07 m ahead of centre, looking down."""
 
-    position_frd_m: Vec3 = (0.07, 0.0, 0.0)
+    position_frd_m: Vec3 = Field(
+        (0.07, 0.0, 0.0),
+        description="camera position in the body frame (forward, right, down from the vehicle's reported position), m: measure it on the airframe",
+    )
     tilt_rpy_deg: Vec3 = Field(
         (0.0, 0.0, 0.0),
-        description="rotation about body axes away from 'straight down, image top to the nose'",
+        description="rotation about body axes away from 'straight down, image top to the nose', degrees",
     )
 
     @field_validator("tilt_rpy_deg")
@@ -194,12 +213,24 @@ class MountConfig(_Model):
 class CameraConfig(_Model):
     """The downward camera: intrinsics (inline, or from ``calibration_file``), mount and source."""
 
-    intrinsics: IntrinsicsConfig = Field(default_factory=_default_intrinsics)
+    intrinsics: IntrinsicsConfig = Field(
+        default_factory=_default_intrinsics,
+        description="pinhole intrinsics and distortion (ignored when calibration_file is given)",
+    )
     calibration_file: str | None = Field(
         None, description="OpenCV YAML or ROS camera_info YAML; replaces `intrinsics` when given"
     )
-    mount: MountConfig = Field(default_factory=MountConfig)
-    frame_rate_hz: Annotated[float, Field(gt=0.0, le=1000.0)] = 30.0
+    mount: MountConfig = Field(
+        default_factory=MountConfig, description="where the camera sits on the body, and its tilt"
+    )
+    frame_rate_hz: Annotated[
+        float,
+        Field(
+            gt=0.0,
+            le=1000.0,
+            description="frame rate asked of the camera (and the simulated camera's rate), Hz",
+        ),
+    ] = 30.0
     source: str = Field(
         "sim", description="'sim', a device index, /dev/videoN, a video file or a GStreamer pipeline"
     )
@@ -216,8 +247,17 @@ class CameraConfig(_Model):
 
 
 class PerceptionConfig(_Model):
-    adaptive_window_px: Annotated[int, Field(ge=3, le=99)] = 15
-    min_marker_perimeter_rate: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.02
+    adaptive_window_px: Annotated[
+        int, Field(ge=3, le=99, description="OpenCV's adaptive-threshold window (odd), pixels")
+    ] = 15
+    min_marker_perimeter_rate: Annotated[
+        float,
+        Field(
+            gt=0.0,
+            lt=1.0,
+            description="smallest marker perimeter detected, as a share of the image's larger side (OpenCV's minMarkerPerimeterRate, dimensionless)",
+        ),
+    ] = 0.02
     corner_refinement: Literal["none", "subpix", "contour", "edges"] = Field(
         "edges",
         description="`edges`: `contour`, then our edge-profile fit from those corners (most accurate); "
@@ -226,7 +266,7 @@ class PerceptionConfig(_Model):
     corner_bias_px: Annotated[float, Field(ge=0.0, le=2.0)] = Field(
         0.4,
         description="outward correction of OpenCV's corners (they sit inside the square); "
-        "`edges` starts from the corrected corners",
+        "`edges` starts from the corrected corners, pixels",
     )
     max_corrected_bits: Annotated[int, Field(ge=0, le=3)] = Field(
         1,
@@ -237,11 +277,15 @@ class PerceptionConfig(_Model):
         0.05,
         description="contour-to-quad tolerance (OpenCV default 0.03 lost blurred 17-20 px markers at 6-8 m)",
     )
-    max_reprojection_error_px: PositiveFloat = 2.5
-    min_pose_marker_px: NonNegFloat = Field(
-        13.0, description="markers smaller than this join the PnP only alone"
+    max_reprojection_error_px: PositiveFloat = Field(
+        2.5, description="a pad pose whose RMS reprojection error is above this is rejected, pixels"
     )
-    pixel_noise_floor_px: PositiveFloat = Field(0.3, description="minimum corner noise assumed in covariance")
+    min_pose_marker_px: NonNegFloat = Field(
+        13.0, description="markers smaller than this join the PnP only alone, pixels"
+    )
+    pixel_noise_floor_px: PositiveFloat = Field(
+        0.3, description="minimum corner noise assumed in covariance, pixels"
+    )
     max_flip_error_ratio: Annotated[float, Field(ge=1.0)] = Field(
         3.0, description="a flip candidate is kept while its error is within this ratio of the best"
     )
@@ -278,51 +322,71 @@ class EstimatorConfig(_Model):
         4.0, description="mean time the robot keeps one motion model before switching, seconds"
     )
     cv_accel_std_mps2: PositiveFloat = Field(
-        0.15, description="constant-velocity and constant-acceleration models: white acceleration"
+        0.15, description="constant-velocity and constant-acceleration models: white acceleration, m/s²"
     )
     ca_jerk_std_mps3: PositiveFloat = Field(
-        4.0, description="constant-acceleration model: white jerk (how fast braking starts)"
+        4.0, description="constant-acceleration model: white jerk (how fast braking starts), m/s³"
     )
-    process_accel_std_mps2: PositiveFloat = Field(0.5, description="unmodelled (white) acceleration")
-    process_jerk_std_mps3: NonNegFloat = Field(1.5, description="how fast the pad's acceleration changes")
+    process_accel_std_mps2: PositiveFloat = Field(0.5, description="unmodelled (white) acceleration, m/s²")
+    process_jerk_std_mps3: NonNegFloat = Field(
+        1.5, description="how fast the pad's acceleration changes, m/s³"
+    )
     accel_time_constant_s: PositiveFloat = Field(
-        1.5, description="the estimated acceleration decays over this time when not observed"
+        1.5, description="the estimated acceleration decays over this time when not observed, s"
     )
-    initial_accel_std_mps2: PositiveFloat = 1.0
-    vertical_accel_std_mps2: PositiveFloat = 0.2
-    predict_timeout_s: PositiveFloat = 1.5
+    initial_accel_std_mps2: PositiveFloat = Field(
+        1.0, description="the pad's acceleration uncertainty when a track starts, m/s²"
+    )
+    vertical_accel_std_mps2: PositiveFloat = Field(
+        0.2, description="white acceleration of the pad's height (a roof hardly moves up or down), m/s²"
+    )
     gate_chi2: PositiveFloat = Field(16.27, description="Mahalanobis² gate (3 dof; 16.27 ≈ 99.9 %)")
-    reset_after_rejects: Annotated[int, Field(ge=1)] = 5
-    initial_velocity_std_mps: PositiveFloat = 3.0
-    measurement_std_floor_m: PositiveFloat = 0.01
-    attitude_std_deg: NonNegFloat = Field(0.3, description="attitude error at capture, adds range×σ to R")
-    vehicle_position_std_m: NonNegFloat = Field(0.03, description="telemetry position noise, adds to R")
+    reset_after_rejects: Annotated[
+        int, Field(ge=1, description="restart the track after this many fixes in a row fail the gate")
+    ] = 5
+    initial_velocity_std_mps: PositiveFloat = Field(
+        3.0, description="the pad's velocity uncertainty when a track starts, m/s"
+    )
+    measurement_std_floor_m: PositiveFloat = Field(
+        0.01, description="smallest position noise assumed for a fix, m (added to perception's covariance)"
+    )
+    attitude_std_deg: NonNegFloat = Field(
+        0.3, description="attitude error at capture, adds range×σ to R, degrees"
+    )
+    vehicle_position_std_m: NonNegFloat = Field(0.03, description="telemetry position noise, adds to R, m")
     feedforward_full_below_mps: PositiveFloat = Field(
-        0.4, description="velocity σ under which feed-forward is full"
+        0.4, description="velocity σ under which feed-forward is full, m/s"
     )
     feedforward_zero_above_mps: PositiveFloat = Field(
-        1.5, description="velocity σ over which feed-forward is off"
+        1.5, description="velocity σ over which feed-forward is off, m/s"
     )
 
 
 class PidConfig(_Model):
     """Per-axis PID on the horizontal position error; output is a velocity (m/s)."""
 
-    kp_per_s: NonNegFloat = 1.6
+    kp_per_s: NonNegFloat = Field(1.6, description="velocity per metre of horizontal error, (m/s)/m = 1/s")
     # Only a steady offset low over the pad is integrated (the zone below, and
     # controller.integrate_below_height_m): the autopilot's velocity lag in a turn left 0.2-0.3 m
     # on a 1 m/s circle on PX4 SITL, too far off to commit, hovering until the pad was lost.
-    ki_per_s2: NonNegFloat = 0.6
+    ki_per_s2: NonNegFloat = Field(
+        0.6,
+        description="integral gain, (m/s) per (m·s) = 1/s²; active only inside integral_zone_m and below controller.integrate_below_height_m",
+    )
     kd: Annotated[
         float, Field(ge=0.0, allow_inf_nan=False, description="dimensionless ((m/s) per (m/s))")
     ] = 0.1
-    integral_limit_mps: NonNegFloat = 1.0
+    integral_limit_mps: NonNegFloat = Field(
+        1.0, description="the integral term's magnitude is capped here, m/s"
+    )
     integral_zone_m: PositiveFloat = Field(
         0.4,
         description="integrate only while the horizontal error is within this (a steady offset "
-        "over the pad, e.g. the lag in a turn; never the approach)",
+        "over the pad, e.g. the lag in a turn; never the approach), m",
     )
-    output_limit_mps: PositiveFloat = 4.0
+    output_limit_mps: PositiveFloat = Field(
+        4.0, description="the PID's velocity output is capped here (before the feed-forward), m/s"
+    )
 
 
 class ControllerConfig(_Model):
@@ -333,10 +397,16 @@ class ControllerConfig(_Model):
         description="which controller flies (control/__init__.py): the PID + feed-forward cascade over "
         "the autopilot's velocity loop",
     )
-    horizontal: PidConfig = Field(default_factory=PidConfig)
-    max_horizontal_speed_mps: Annotated[float, Field(gt=0.0, le=30.0)] = 9.0
-    max_setpoint_accel_mps2: Annotated[float, Field(gt=0.0, le=30.0)] = 6.0
-    lead_time_s: NonNegFloat = Field(0.4, description="aim this far ahead of the estimated pad motion")
+    horizontal: PidConfig = Field(
+        default_factory=PidConfig, description="the PID on the horizontal position error to the pad"
+    )
+    max_horizontal_speed_mps: Annotated[
+        float, Field(gt=0.0, le=30.0, description="horizontal velocity setpoints are capped here, m/s")
+    ] = 9.0
+    max_setpoint_accel_mps2: Annotated[
+        float, Field(gt=0.0, le=30.0, description="a velocity setpoint changes at most this fast, m/s²")
+    ] = 6.0
+    lead_time_s: NonNegFloat = Field(0.4, description="aim this far ahead of the estimated pad motion, s")
     accel_feedforward_s: NonNegFloat = Field(
         1.2, description="feed the pad's velocity this far ahead (its estimated acceleration × this)"
     )
@@ -345,14 +415,14 @@ class ControllerConfig(_Model):
         description="share of the position term while the pad's velocity is unknown (rises to 1 with "
         "the same confidence as the velocity feed-forward)",
     )
-    max_pad_accel_mps2: NonNegFloat = Field(3.0, description="estimated pad acceleration used, at most")
+    max_pad_accel_mps2: NonNegFloat = Field(3.0, description="estimated pad acceleration used, at most, m/s²")
     compensate_shortfall: bool = Field(
         True,
         description="add the autopilot's observed velocity shortfall (setpoint sent minus velocity "
         "reported) while following the pad (control/tracking.py)",
     )
     pad_accel_deadband_mps2: NonNegFloat = Field(
-        0.3, description="estimated pad acceleration below this is treated as noise (soft dead band)"
+        0.3, description="estimated pad acceleration below this is treated as noise (soft dead band), m/s²"
     )
     view_keeping: bool = Field(
         False,
@@ -372,19 +442,30 @@ class ControllerConfig(_Model):
         description="the autopilot's velocity loop: acceleration per m/s of error (PX4 MPC_XY_VEL_P_ACC)",
     )
     integrate_below_height_m: NonNegFloat = Field(
-        1.5, description="the position PID integrates only below this height over the pad (see its ki)"
+        1.5, description="the position PID integrates only below this height over the pad (see its ki), m"
     )
-    descent_speed_far_mps: Annotated[float, Field(gt=0.0, le=5.0)] = 0.8
-    descent_speed_near_mps: Annotated[float, Field(gt=0.0, le=5.0)] = 1.1
+    descent_speed_far_mps: Annotated[
+        float,
+        Field(
+            gt=0.0,
+            le=5.0,
+            description="down speed while descending at the search altitude, m/s (blends to descent_speed_near_mps at the commit height)",
+        ),
+    ] = 0.8
+    descent_speed_near_mps: Annotated[
+        float, Field(gt=0.0, le=5.0, description="down speed while descending near the commit height, m/s")
+    ] = 1.1
     descent_speed_high_mps: Annotated[float, Field(gt=0.0, le=5.0)] = Field(
         1.5, description="descent above the search altitude (after a pursuit climb), m/s"
     )
     descent_cone_ratio: Annotated[float, Field(gt=0.0, le=5.0)] = Field(
         0.35, description="horizontal error allowed per metre of height for descending"
     )
-    descent_cone_min_m: PositiveFloat = 0.12
-    commit_height_m: PositiveFloat = Field(0.70, description="thesis gate: height over pad to commit")
-    commit_radius_m: PositiveFloat = Field(0.10, description="thesis gate: horizontal alignment to commit")
+    descent_cone_min_m: PositiveFloat = Field(
+        0.12, description="the descent cone's radius is never below this, m (low over the pad)"
+    )
+    commit_height_m: PositiveFloat = Field(0.70, description="thesis gate: height over pad to commit, m")
+    commit_radius_m: PositiveFloat = Field(0.10, description="thesis gate: horizontal alignment to commit, m")
     commit_speed_mps: Annotated[float, Field(gt=0.0, le=5.0)] = Field(
         1.2, description="thesis gate: down speed at the commit height, where the final descent starts, m/s"
     )
@@ -412,15 +493,29 @@ class ControllerConfig(_Model):
     )
     pad_radius_m: PositiveFloat = Field(0.10, description="predicted miss allowed at touchdown")
     max_touchdown_speed_mps: PositiveFloat = Field(
-        0.35, description="predicted horizontal speed relative to the pad at touchdown allowed to commit"
+        0.35, description="predicted horizontal speed relative to the pad at touchdown allowed to commit, m/s"
     )
-    max_climb_speed_mps: Annotated[float, Field(gt=0.0, le=10.0)] = 2.0
-    max_descent_speed_mps: Annotated[float, Field(gt=0.0, le=10.0)] = 2.0
-    altitude_kp_per_s: PositiveFloat = 1.0
-    waypoint_kp_per_s: PositiveFloat = 0.8
-    yaw_align: bool = False
-    yaw_kp_per_s: PositiveFloat = 1.0
-    max_yaw_rate_deg_s: Annotated[float, Field(gt=0.0, le=360.0)] = 45.0
+    max_climb_speed_mps: Annotated[
+        float, Field(gt=0.0, le=10.0, description="up speed setpoints are capped here, m/s")
+    ] = 2.0
+    max_descent_speed_mps: Annotated[
+        float, Field(gt=0.0, le=10.0, description="down speed setpoints are capped here, m/s")
+    ] = 2.0
+    altitude_kp_per_s: PositiveFloat = Field(
+        1.0, description="up/down speed per metre of height error when holding an altitude, 1/s"
+    )
+    waypoint_kp_per_s: PositiveFloat = Field(
+        0.8, description="speed per metre of distance when flying to a waypoint, 1/s"
+    )
+    yaw_align: bool = Field(
+        False, description="turn the vehicle to the pad's yaw while tracking (the thesis does not)"
+    )
+    yaw_kp_per_s: PositiveFloat = Field(
+        1.0, description="yaw rate per degree of yaw error when aligning, 1/s"
+    )
+    max_yaw_rate_deg_s: Annotated[
+        float, Field(gt=0.0, le=360.0, description="yaw rate setpoints are capped here, degrees per second")
+    ] = 45.0
 
     @model_validator(mode="after")
     def _consistent(self) -> ControllerConfig:
@@ -500,25 +595,62 @@ class SearchConfig(_Model):
 
 
 class FsmConfig(_Model):
-    search_altitude_m: Annotated[float, Field(gt=0.5, le=120.0)] = 6.0
-    search_waypoint_ned_m: Vec2 = (0.0, 0.0)
-    waypoint_radius_m: PositiveFloat = 0.5
-    takeoff_tolerance_m: PositiveFloat = 0.3
-    lost_timeout_s: PositiveFloat = Field(2.5, description="predict through a dropout this long, then climb")
+    search_altitude_m: Annotated[
+        float, Field(gt=0.5, le=120.0, description="height above home at which the pad is searched for, m")
+    ] = 6.0
+    search_waypoint_ned_m: Vec2 = Field(
+        (0.0, 0.0), description="where the search starts, north and east of home, m"
+    )
+    waypoint_radius_m: PositiveFloat = Field(
+        0.5, description="within this of the search waypoint it counts as reached, m"
+    )
+    takeoff_tolerance_m: PositiveFloat = Field(
+        0.3, description="within this of the search altitude (or a climb's target) it counts as reached, m"
+    )
+    lost_timeout_s: PositiveFloat = Field(
+        2.5, description="predict through a dropout this long, then climb, s"
+    )
     search_pursuit_s: NonNegFloat = Field(
         15.0,
         description="after losing a pad whose motion was well known, search along its predicted track "
         "this long before returning to the search waypoint",
     )
-    max_retries: Annotated[int, Field(ge=0, le=100)] = 3
-    abort_action: AbortAction = AbortAction.LAND
-    battery_abort_fraction: Annotated[float, Field(ge=0.0, le=1.0)] = 0.15
-    geofence_radius_m: PositiveFloat = 60.0
-    geofence_max_altitude_m: PositiveFloat = 30.0
-    mission_timeout_s: PositiveFloat = 180.0
-    search_timeout_s: PositiveFloat = 60.0
-    fresh_fix_max_age_s: PositiveFloat = Field(0.25, description="descend only on a detection this recent")
-    disarm_delay_s: NonNegFloat = 0.5
+    max_retries: Annotated[
+        int,
+        Field(
+            ge=0,
+            le=100,
+            description="reacquisitions and go-arounds allowed; one more needed ends the landing in an abort",
+        ),
+    ] = 3
+    abort_action: AbortAction = Field(
+        AbortAction.LAND,
+        description="what the autopilot is told on an abort: land where it is, or hold (loiter)",
+    )
+    battery_abort_fraction: Annotated[
+        float,
+        Field(
+            ge=0.0,
+            le=1.0,
+            description="abort when the battery's remaining share falls below this (0-1; 0 never)",
+        ),
+    ] = 0.15
+    geofence_radius_m: PositiveFloat = Field(
+        60.0, description="abort when farther than this from home horizontally, m"
+    )
+    geofence_max_altitude_m: PositiveFloat = Field(
+        30.0, description="abort when higher than this above home, m"
+    )
+    mission_timeout_s: PositiveFloat = Field(
+        180.0, description="abort when not landed this long after lander starts commanding, s"
+    )
+    search_timeout_s: PositiveFloat = Field(
+        60.0, description="abort when the pad has not been seen this long in search, s"
+    )
+    fresh_fix_max_age_s: PositiveFloat = Field(0.25, description="descend only on a detection this recent, s")
+    disarm_delay_s: NonNegFloat = Field(
+        0.5, description="on the pad this long after touchdown before disarming, s"
+    )
     force_disarm_after_s: PositiveFloat | None = Field(
         3.0,
         description="on the pad, normal disarms refused this long while the vehicle presses down yet "
@@ -526,11 +658,18 @@ class FsmConfig(_Model):
         "a landing on a moving pad); null never forces",
     )
     disarm_timeout_s: PositiveFloat = Field(
-        15.0, description="after touchdown, hand over to the autopilot's land if it has not disarmed by then"
+        15.0,
+        description="after touchdown, hand over to the autopilot's land if it has not disarmed by then, s",
     )
-    go_around_climb_m: PositiveFloat = 1.0
-    guards: GuardConfig = Field(default_factory=GuardConfig)
-    search: SearchConfig = Field(default_factory=SearchConfig)
+    go_around_climb_m: PositiveFloat = Field(
+        1.0, description="a go-around (below the commit height yet unable to commit) climbs this much, m"
+    )
+    guards: GuardConfig = Field(
+        default_factory=GuardConfig, description="hysteresis and dwell times of the state machine's guards"
+    )
+    search: SearchConfig = Field(
+        default_factory=SearchConfig, description="the search pattern flown at the search waypoint"
+    )
     lost_min_height_m: NonNegFloat = Field(
         1.0,
         description="with the pad out of view, hold no lower than this over its last estimate: the "
@@ -557,89 +696,132 @@ class UgvPath(StrEnum):
 
 
 class SimUavConfig(_Model):
-    start_ned_m: Vec3 = (0.0, 0.0, -6.0)
-    start_yaw_deg: Annotated[float, Field(ge=-180.0, le=180.0)] = 0.0
-    mass_kg: PositiveFloat = 1.5
-    max_tilt_deg: Annotated[float, Field(gt=0.0, le=80.0)] = 35.0
-    max_accel_horizontal_mps2: PositiveFloat = 5.0
-    max_accel_up_mps2: PositiveFloat = 4.0
-    max_accel_down_mps2: PositiveFloat = 3.0
-    attitude_time_constant_s: PositiveFloat = 0.08
-    velocity_p_per_s: PositiveFloat = 1.8  # PX4 MPC_XY_VEL_P_ACC
+    start_ned_m: Vec3 = Field(
+        (0.0, 0.0, -6.0),
+        description="where the simulated vehicle starts: north, east, down from home, m (three numbers; down is negative above the ground)",
+    )
+    start_yaw_deg: Annotated[
+        float, Field(ge=-180.0, le=180.0, description="its heading at the start, degrees from north")
+    ] = 0.0
+    mass_kg: PositiveFloat = Field(1.5, description="vehicle mass, kg")
+    max_tilt_deg: Annotated[
+        float, Field(gt=0.0, le=80.0, description="the simulated attitude loop's tilt limit, degrees")
+    ] = 35.0
+    max_accel_horizontal_mps2: PositiveFloat = Field(5.0, description="horizontal acceleration limit, m/s²")
+    max_accel_up_mps2: PositiveFloat = Field(4.0, description="upward acceleration limit, m/s²")
+    max_accel_down_mps2: PositiveFloat = Field(3.0, description="downward acceleration limit, m/s²")
+    attitude_time_constant_s: PositiveFloat = Field(
+        0.08, description="time constant of the attitude response, s"
+    )
+    velocity_p_per_s: PositiveFloat = Field(
+        1.8, description="horizontal velocity loop: acceleration per m/s of error, 1/s (PX4 MPC_XY_VEL_P_ACC)"
+    )  # PX4 MPC_XY_VEL_P_ACC
     # PX4's MPC_XY_VEL_I_ACC is 0.4, but measured on PX4 v1.17 SITL in offboard the vehicle flew
     # 0.2-0.4 m/s short of a 1.3 m/s setpoint for over 10 s: a weak integrator against drag
     # reproduces that (docs/results.md, "the fake against PX4 SITL")
-    velocity_i_per_s2: NonNegFloat = 0.1
-    velocity_d: NonNegFloat = 0.2  # PX4 MPC_XY_VEL_D_ACC
-    vertical_p_per_s: PositiveFloat = 4.0  # PX4 MPC_Z_VEL_P_ACC
-    vertical_i_per_s2: NonNegFloat = 2.0
+    velocity_i_per_s2: NonNegFloat = Field(
+        0.1,
+        description="horizontal velocity loop integral gain, 1/s² (weaker than PX4's MPC_XY_VEL_I_ACC 0.4: it reproduces the shortfall measured on PX4 SITL)",
+    )
+    velocity_d: NonNegFloat = Field(
+        0.2, description="horizontal velocity loop derivative gain, dimensionless (PX4 MPC_XY_VEL_D_ACC)"
+    )  # PX4 MPC_XY_VEL_D_ACC
+    vertical_p_per_s: PositiveFloat = Field(
+        4.0, description="vertical velocity loop: acceleration per m/s of error, 1/s (PX4 MPC_Z_VEL_P_ACC)"
+    )  # PX4 MPC_Z_VEL_P_ACC
+    vertical_i_per_s2: NonNegFloat = Field(
+        2.0, description="vertical velocity loop integral gain, 1/s² (PX4 MPC_Z_VEL_I_ACC)"
+    )
     drag_per_s: NonNegFloat = Field(0.5, description="linear drag on airspeed, per second")
-    leg_height_m: NonNegFloat = Field(0.10, description="body centre to feet")
+    leg_height_m: NonNegFloat = Field(0.10, description="body centre to feet, m")
 
 
 class SimUgvConfig(_Model):
-    start_ned_m: Vec2 = (0.0, 0.0)
-    heading_deg: Annotated[float, Field(ge=-360.0, le=360.0)] = 0.0
-    speed_mps: Annotated[float, Field(ge=0.0, le=20.0)] = 0.0
-    path: UgvPath = UgvPath.STATIONARY
-    roof_height_m: NonNegFloat = 0.28
-    circle_radius_m: PositiveFloat = 4.0
-    stop_go_period_s: PositiveFloat = 6.0
-    accel_mps2: PositiveFloat = Field(1.5, description="used for stop-and-go speed changes")
-    start_delay_s: NonNegFloat = 0.0
+    start_ned_m: Vec2 = Field(
+        (0.0, 0.0), description="where the robot starts: north and east of home, m (two numbers)"
+    )
+    heading_deg: Annotated[
+        float, Field(ge=-360.0, le=360.0, description="the robot's heading at the start, degrees from north")
+    ] = 0.0
+    speed_mps: Annotated[float, Field(ge=0.0, le=20.0, description="the robot's cruise speed, m/s")] = 0.0
+    path: UgvPath = Field(
+        UgvPath.STATIONARY,
+        description="the robot's path: stationary, straight, circle, figure8 or stop_and_go",
+    )
+    roof_height_m: NonNegFloat = Field(
+        0.28, description="height of the pad (the robot's roof) above the ground, m"
+    )
+    circle_radius_m: PositiveFloat = Field(
+        4.0, description="radius of the circle (and of each figure-eight loop), m"
+    )
+    stop_go_period_s: PositiveFloat = Field(
+        6.0, description="stop-and-go: one cycle, s; the robot drives the first half and stands the second"
+    )
+    accel_mps2: PositiveFloat = Field(1.5, description="used for stop-and-go speed changes, m/s²")
+    start_delay_s: NonNegFloat = Field(0.0, description="the robot stands still this long before driving, s")
 
 
 class SimWindConfig(_Model):
-    mean_ned_mps: Vec3 = (0.0, 0.0, 0.0)
-    gust_mps: NonNegFloat = Field(0.0, description="standard deviation of the gust (Gauss-Markov) speed")
-    gust_time_constant_s: PositiveFloat = 2.0
+    mean_ned_mps: Vec3 = Field((0.0, 0.0, 0.0), description="steady wind, north, east, down, m/s")
+    gust_mps: NonNegFloat = Field(0.0, description="standard deviation of the gust (Gauss-Markov) speed, m/s")
+    gust_time_constant_s: PositiveFloat = Field(2.0, description="correlation time of the gusts, s")
 
 
 class SimCameraConfig(_Model):
-    latency_s: NonNegFloat = Field(0.04, description="capture to detection available")
+    latency_s: NonNegFloat = Field(0.04, description="capture to detection available, s")
     noise_std: NonNegFloat = Field(3.0, description="pixel noise, grey levels")
-    motion_blur: bool = True
+    motion_blur: bool = Field(True, description="blur the image by its motion during the exposure")
     exposure_s: Annotated[float, Field(ge=0.0, le=0.1)] = Field(
         0.004, description="motion blur = image speed × exposure"
     )
-    ground_texture: bool = True
+    ground_texture: bool = Field(True, description="draw a textured ground (false: plain grey)")
     mjpeg_quality: Annotated[int, Field(ge=1, le=100)] = Field(
         80, description="the simulated camera's own JPEG quality, when camera.pixel_format is mjpeg"
     )
 
 
 class SimTelemetryConfig(_Model):
-    rate_hz: Annotated[float, Field(gt=0.0, le=1000.0)] = 50.0
-    position_noise_m: NonNegFloat = 0.02
-    velocity_noise_mps: NonNegFloat = 0.03
-    drift_mps: NonNegFloat = Field(0.01, description="random-walk rate of the position drift")
-    attitude_noise_deg: NonNegFloat = 0.2
+    rate_hz: Annotated[
+        float, Field(gt=0.0, le=1000.0, description="rate of the simulated autopilot's telemetry, Hz")
+    ] = 50.0
+    position_noise_m: NonNegFloat = Field(0.02, description="white noise on reported position, m")
+    velocity_noise_mps: NonNegFloat = Field(0.03, description="white noise on reported velocity, m/s")
+    drift_mps: NonNegFloat = Field(0.01, description="random-walk rate of the position drift, m/s")
+    attitude_noise_deg: NonNegFloat = Field(0.2, description="white noise on reported attitude, degrees")
     # The estimator's velocity error, which the autopilot's velocity loop tracks against (so the
     # vehicle truly flies setpoint - bias), and the position error it leaves behind until GNSS
     # pulls it back.  Measured on PX4 v1.17 SITL (SIH): 0.11-0.31 m/s std, ~2 s correlation,
     # position 0.07-0.20 m std; ArduPilot SITL: 0.05 m/s, 0.02 m (docs/results.md).
     velocity_bias_std_mps: NonNegFloat = Field(
-        0.2, description="std of the estimator's horizontal velocity error (Gauss-Markov)"
+        0.2, description="std of the estimator's horizontal velocity error (Gauss-Markov), m/s"
     )
-    velocity_bias_time_constant_s: PositiveFloat = Field(2.0, description="its correlation time")
+    velocity_bias_time_constant_s: PositiveFloat = Field(2.0, description="its correlation time, s")
     position_correction_time_constant_s: PositiveFloat = Field(
-        1.5, description="the velocity error integrates into the position estimate, pulled back this fast"
+        1.5, description="the velocity error integrates into the position estimate, pulled back this fast, s"
     )
 
 
 class SimFaultsConfig(_Model):
-    frame_drop_prob: Annotated[float, Field(ge=0.0, le=1.0)] = 0.0
-    extra_latency_s: NonNegFloat = 0.0
-    camera_freeze_at_s: NonNegFloat | None = None
-    camera_freeze_for_s: NonNegFloat = 0.0
-    battery_drain_per_s: Annotated[float, Field(ge=0.0, le=1.0)] = 0.0005
+    frame_drop_prob: Annotated[
+        float, Field(ge=0.0, le=1.0, description="chance that a camera frame is lost (0-1)")
+    ] = 0.0
+    extra_latency_s: NonNegFloat = Field(
+        0.0, description="extra delay from capture to the frame's arrival, s"
+    )
+    camera_freeze_at_s: NonNegFloat | None = Field(
+        None, description="the camera delivers no frames from this sim time on, s (null: never)"
+    )
+    camera_freeze_for_s: NonNegFloat = Field(0.0, description="for this long, s")
+    battery_drain_per_s: Annotated[
+        float, Field(ge=0.0, le=1.0, description="share of the battery used per second (0-1 per s)")
+    ] = 0.0005
     pilot_takeover_at_s: NonNegFloat | None = Field(
         None, description="fake autopilot: a pilot switches to position mode at this sim time"
     )
     link_drop_at_s: NonNegFloat | None = Field(None, description="fake autopilot: MAVLink goes silent here")
-    link_drop_for_s: NonNegFloat = 0.0
+    link_drop_for_s: NonNegFloat = Field(0.0, description="MAVLink stays silent this long, s")
     velocity_bias_ned_mps: Vec2 = Field(
-        (0.0, 0.0), description="a constant error in the estimated velocity, which the vehicle flies"
+        (0.0, 0.0), description="a constant error in the estimated velocity, which the vehicle flies, m/s"
     )
     position_reset_at_s: NonNegFloat | None = Field(
         None, description="the estimator's position jumps here (an EKF reset or lane switch)"
@@ -650,20 +832,22 @@ class SimFaultsConfig(_Model):
 class SimAutopilotConfig(_Model):
     """The built-in fake autopilot's PX4-like behaviour (its parameters carry PX4's defaults)."""
 
-    estimator_ready_after_s: NonNegFloat = Field(3.0, description="arming is refused until then")
+    estimator_ready_after_s: NonNegFloat = Field(3.0, description="arming is refused until then, s")
     takeoff_altitude_m: PositiveFloat = Field(2.5, description="PX4 MIS_TAKEOFF_ALT")
-    takeoff_speed_mps: PositiveFloat = Field(1.5, description="PX4 MPC_TKO_SPEED")
-    land_speed_mps: PositiveFloat = Field(0.7, description="PX4 MPC_LAND_SPEED")
+    takeoff_speed_mps: PositiveFloat = Field(1.5, description="PX4 MPC_TKO_SPEED, m/s")
+    land_speed_mps: PositiveFloat = Field(0.7, description="PX4 MPC_LAND_SPEED, m/s")
     offboard_loss_timeout_s: PositiveFloat = Field(0.5, description="no setpoint this long: leave offboard")
-    failsafe_hold_s: NonNegFloat = Field(3.0, description="after offboard loss: hold this long, then land")
-    disarm_after_land_s: NonNegFloat = Field(2.0, description="PX4 COM_DISARM_LAND")
+    failsafe_hold_s: NonNegFloat = Field(3.0, description="after offboard loss: hold this long, then land, s")
+    disarm_after_land_s: NonNegFloat = Field(2.0, description="PX4 COM_DISARM_LAND, s")
     land_detect_delay_s: NonNegFloat = Field(
         3.75,
         description="first contact to the land detector's 'landed' (PX4 v1.17 SITL: p50 3.75 s, "
         "1.1-14 s over 33 flights; ArduPilot SITL 1.4 s); disarming is refused until then",
     )
-    hold_kp_per_s: PositiveFloat = 1.0
-    max_speed_mps: PositiveFloat = Field(12.0, description="PX4 MPC_XY_VEL_MAX")
+    hold_kp_per_s: PositiveFloat = Field(
+        1.0, description="fake autopilot's hold and land: velocity per metre of position error, 1/s"
+    )
+    max_speed_mps: PositiveFloat = Field(12.0, description="PX4 MPC_XY_VEL_MAX, m/s")
     api_port: Annotated[int, Field(ge=1, le=65535)] = Field(
         14540, description="`lander sim-vehicle` sends to 127.0.0.1 on this port, like PX4 SITL's API link"
     )
@@ -671,24 +855,48 @@ class SimAutopilotConfig(_Model):
 
 
 class SimConfig(_Model):
-    seed: Annotated[int, Field(ge=0)] = 0
-    physics_rate_hz: Annotated[float, Field(ge=50.0, le=2000.0)] = 120.0
-    timeout_s: PositiveFloat = 120.0
-    uav: SimUavConfig = Field(default_factory=SimUavConfig)
-    ugv: SimUgvConfig = Field(default_factory=SimUgvConfig)
-    wind: SimWindConfig = Field(default_factory=SimWindConfig)
-    camera: SimCameraConfig = Field(default_factory=SimCameraConfig)
-    telemetry: SimTelemetryConfig = Field(default_factory=SimTelemetryConfig)
-    faults: SimFaultsConfig = Field(default_factory=SimFaultsConfig)
-    autopilot: SimAutopilotConfig = Field(default_factory=SimAutopilotConfig)
+    seed: Annotated[
+        int,
+        Field(
+            ge=0,
+            description="random seed of the simulated world (noise, gusts, drops); lander sim --seeds N counts up from it",
+        ),
+    ] = 0
+    physics_rate_hz: Annotated[
+        float, Field(ge=50.0, le=2000.0, description="physics steps per second, Hz")
+    ] = 120.0
+    timeout_s: PositiveFloat = Field(120.0, description="end a simulated run after this much sim time, s")
+    uav: SimUavConfig = Field(default_factory=SimUavConfig, description="the simulated multicopter")
+    ugv: SimUgvConfig = Field(
+        default_factory=SimUgvConfig, description="the simulated ground robot and its path"
+    )
+    wind: SimWindConfig = Field(default_factory=SimWindConfig, description="steady wind and gusts")
+    camera: SimCameraConfig = Field(
+        default_factory=SimCameraConfig, description="the simulated camera's rendering and latency"
+    )
+    telemetry: SimTelemetryConfig = Field(
+        default_factory=SimTelemetryConfig, description="the simulated autopilot's telemetry and its errors"
+    )
+    faults: SimFaultsConfig = Field(
+        default_factory=SimFaultsConfig, description="faults injected into the simulation"
+    )
+    autopilot: SimAutopilotConfig = Field(
+        default_factory=SimAutopilotConfig, description="the built-in fake autopilot's behaviour"
+    )
     vehicle: Literal["internal", "external"] = Field(
         "internal",
         description="internal: `lander fly` starts the fake autopilot in-process; external: it flies "
         "the autopilot at connection.url and only the robot and the camera are simulated",
     )
-    landed_radius_m: PositiveFloat = 0.20
-    landed_max_horizontal_speed_mps: PositiveFloat = 0.5
-    landed_max_vertical_speed_mps: PositiveFloat = 1.5
+    landed_radius_m: PositiveFloat = Field(
+        0.20, description="the judge counts a touchdown as landed within this of the pad's centre, m"
+    )
+    landed_max_horizontal_speed_mps: PositiveFloat = Field(
+        0.5, description="and at most this horizontal speed relative to the pad, m/s"
+    )
+    landed_max_vertical_speed_mps: PositiveFloat = Field(
+        1.5, description="and at most this vertical speed at contact, m/s"
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -696,10 +904,22 @@ class SimConfig(_Model):
 
 
 class ConnectionConfig(_Model):
-    url: str = "udpin://0.0.0.0:14540"
-    ready_timeout_s: PositiveFloat = 60.0
-    setpoint_rate_hz: Annotated[float, Field(ge=20.0, le=200.0)] = 30.0
-    link_timeout_s: PositiveFloat = Field(1.5, description="no telemetry this long: the link is lost")
+    url: str = Field(
+        "udpin://0.0.0.0:14540",
+        description="the autopilot's MAVLink link, as MAVSDK names it: udpin://HOST:PORT, tcpout://HOST:PORT, serial:///dev/ttyX:BAUD",
+    )
+    ready_timeout_s: PositiveFloat = Field(
+        60.0, description="wait this long for the autopilot to connect and be ready to arm, s"
+    )
+    setpoint_rate_hz: Annotated[
+        float,
+        Field(
+            ge=20.0,
+            le=200.0,
+            description="rate of the control loop and its velocity setpoints, Hz (PX4 needs at least 2, lander keeps 20 or more)",
+        ),
+    ] = 30.0
+    link_timeout_s: PositiveFloat = Field(1.5, description="no telemetry this long: the link is lost, s")
     link_grace_s: NonNegFloat = Field(
         5.0, description="after a link loss, wait this long for it to return (to command a land), then exit"
     )
@@ -707,7 +927,7 @@ class ConnectionConfig(_Model):
         2.5, description="take off in the autopilot's own takeoff mode to this height, then offboard"
     )
     telemetry_rate_hz: Annotated[float, Field(gt=0.0, le=200.0)] = Field(
-        50.0, description="requested rate of position and attitude (ArduPilot streams nothing unasked)"
+        50.0, description="requested rate of position and attitude (ArduPilot streams nothing unasked), Hz"
     )
     system_id: Annotated[int, Field(ge=1, le=255)] | None = Field(
         None,
@@ -728,9 +948,13 @@ class ConnectionConfig(_Model):
 
 
 class RecordingConfig(_Model):
-    enabled: bool = True
-    directory: str = "runs"
-    jpeg_quality: Annotated[int, Field(ge=1, le=100)] = 80
+    enabled: bool = Field(
+        True, description="record every flight to MCAP (lander fly --no-record turns it off once)"
+    )
+    directory: str = Field("runs", description="where recordings go, relative to the working directory")
+    jpeg_quality: Annotated[
+        int, Field(ge=1, le=100, description="JPEG quality of recorded images (1-100)")
+    ] = 80
     frame_every_n: Annotated[int, Field(ge=1)] = Field(1, description="record every Nth frame's image")
     live_image_every_n: Annotated[int, Field(ge=1)] = Field(
         3,
@@ -748,16 +972,31 @@ class RecordingConfig(_Model):
 class MissionConfig(_Model):
     """A whole mission: everything `lander` needs to fly (or simulate) one landing."""
 
-    name: str = "mission"
-    connection: ConnectionConfig = Field(default_factory=ConnectionConfig)
-    camera: CameraConfig = Field(default_factory=CameraConfig)
-    pad: PadConfig = Field(default_factory=PadConfig)
-    perception: PerceptionConfig = Field(default_factory=PerceptionConfig)
-    estimator: EstimatorConfig = Field(default_factory=EstimatorConfig)
-    controller: ControllerConfig = Field(default_factory=ControllerConfig)
-    fsm: FsmConfig = Field(default_factory=FsmConfig)
-    sim: SimConfig | None = None
-    recording: RecordingConfig = Field(default_factory=RecordingConfig)
+    name: str = Field("mission", description="the mission's name, in logs, recordings and summaries")
+    connection: ConnectionConfig = Field(
+        default_factory=ConnectionConfig, description="the link to the autopilot"
+    )
+    camera: CameraConfig = Field(default_factory=CameraConfig, description="the downward camera")
+    pad: PadConfig = Field(default_factory=PadConfig, description="the marker layout on the robot's roof")
+    perception: PerceptionConfig = Field(
+        default_factory=PerceptionConfig, description="marker detection and pad pose"
+    )
+    estimator: EstimatorConfig = Field(
+        default_factory=EstimatorConfig, description="the pad's motion estimate"
+    )
+    controller: ControllerConfig = Field(
+        default_factory=ControllerConfig, description="the landing controller, its gates and limits"
+    )
+    fsm: FsmConfig = Field(
+        default_factory=FsmConfig, description="the state machine: search, retries, timeouts, geofence"
+    )
+    sim: SimConfig | None = Field(
+        None,
+        description="a simulated world: with it, lander fly flies the built-in fake vehicle (or a SITL), lander sim the lockstep simulator",
+    )
+    recording: RecordingConfig = Field(
+        default_factory=RecordingConfig, description="what is recorded to MCAP"
+    )
 
 
 # ---------------------------------------------------------------------------------------------

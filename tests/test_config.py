@@ -189,3 +189,37 @@ def test_the_schema_validates_every_shipped_mission() -> None:
         assert not errors, (path.name, errors)
     # and it still refuses what the loader refuses
     assert list(validator.iter_errors({"camera": {"frame_rate_hz": -1}}))
+
+
+# a property named with a unit says the unit in its description too (a person reads the schema)
+_UNIT_WORDS = {
+    "_m": (" m", "m ", "m,", "m)", "metre", "m:", "m;"),
+    "_s": (" s", "second", "s,", "s)"),
+    "_mps": ("m/s",),
+    "_mps2": ("m/s²",),
+    "_mps3": ("m/s³",),
+    "_deg": ("degree", "°"),
+    "_hz": ("hz",),
+    "_px": ("pixel", "px"),
+    "_kg": ("kg",),
+    "_per_s": ("1/s", "per second", "/s"),
+    "_per_s2": ("1/s²", "/s²"),
+}
+
+
+def test_every_schema_property_is_described_with_its_unit() -> None:
+    from lander.config import mission_schema
+
+    schema = mission_schema()
+    undescribed, unitless = [], []
+    for owner, node in [("mission", schema), *schema["$defs"].items()]:
+        for name, prop in node.get("properties", {}).items():
+            text = str(prop.get("description", ""))
+            if not text:
+                undescribed.append(f"{owner}.{name}")
+                continue
+            suffix = max((s for s in _UNIT_WORDS if name.endswith(s)), key=len, default=None)
+            if suffix and not any(w in text.lower() + " " for w in _UNIT_WORDS[suffix]):
+                unitless.append(f"{owner}.{name}: {text}")
+    assert not undescribed, undescribed
+    assert not unitless, "\n".join(unitless)
