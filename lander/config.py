@@ -195,7 +195,8 @@ class MountConfig(_Model):
 
     position_frd_m: Vec3 = Field(
         (0.07, 0.0, 0.0),
-        description="camera position in the body frame (forward, right, down from the vehicle's reported position), m: measure it on the airframe",
+        description="camera position in the body frame (forward, right, down from the vehicle's reported "
+        "position), m: measure it on the airframe",
     )
     tilt_rpy_deg: Vec3 = Field(
         (0.0, 0.0, 0.0),
@@ -255,7 +256,8 @@ class PerceptionConfig(_Model):
         Field(
             gt=0.0,
             lt=1.0,
-            description="smallest marker perimeter detected, as a share of the image's larger side (OpenCV's minMarkerPerimeterRate, dimensionless)",
+            description="smallest marker perimeter detected, as a share of the image's larger side (OpenCV's "
+            "minMarkerPerimeterRate, dimensionless)",
         ),
     ] = 0.02
     corner_refinement: Literal["none", "subpix", "contour", "edges"] = Field(
@@ -371,7 +373,8 @@ class PidConfig(_Model):
     # on a 1 m/s circle on PX4 SITL, too far off to commit, hovering until the pad was lost.
     ki_per_s2: NonNegFloat = Field(
         0.6,
-        description="integral gain, (m/s) per (m·s) = 1/s²; active only inside integral_zone_m and below controller.integrate_below_height_m",
+        description="integral gain, (m/s) per (m·s) = 1/s²; active only inside integral_zone_m and below "
+        "controller.integrate_below_height_m",
     )
     kd: Annotated[
         float, Field(ge=0.0, allow_inf_nan=False, description="dimensionless ((m/s) per (m/s))")
@@ -449,7 +452,8 @@ class ControllerConfig(_Model):
         Field(
             gt=0.0,
             le=5.0,
-            description="down speed while descending at the search altitude, m/s (blends to descent_speed_near_mps at the commit height)",
+            description="down speed while descending at the search altitude, m/s (blends to "
+            "descent_speed_near_mps at the commit height)",
         ),
     ] = 0.8
     descent_speed_near_mps: Annotated[
@@ -698,7 +702,8 @@ class UgvPath(StrEnum):
 class SimUavConfig(_Model):
     start_ned_m: Vec3 = Field(
         (0.0, 0.0, -6.0),
-        description="where the simulated vehicle starts: north, east, down from home, m (three numbers; down is negative above the ground)",
+        description="where the simulated vehicle starts: north, east, down from home, m (three numbers; down "
+        "is negative above the ground)",
     )
     start_yaw_deg: Annotated[
         float, Field(ge=-180.0, le=180.0, description="its heading at the start, degrees from north")
@@ -721,7 +726,8 @@ class SimUavConfig(_Model):
     # reproduces that (docs/results.md, "the fake against PX4 SITL")
     velocity_i_per_s2: NonNegFloat = Field(
         0.1,
-        description="horizontal velocity loop integral gain, 1/s² (weaker than PX4's MPC_XY_VEL_I_ACC 0.4: it reproduces the shortfall measured on PX4 SITL)",
+        description="horizontal velocity loop integral gain, 1/s² (weaker than PX4's MPC_XY_VEL_I_ACC 0.4: "
+        "it reproduces the shortfall measured on PX4 SITL)",
     )
     velocity_d: NonNegFloat = Field(
         0.2, description="horizontal velocity loop derivative gain, dimensionless (PX4 MPC_XY_VEL_D_ACC)"
@@ -859,7 +865,8 @@ class SimConfig(_Model):
         int,
         Field(
             ge=0,
-            description="random seed of the simulated world (noise, gusts, drops); lander sim --seeds N counts up from it",
+            description="random seed of the simulated world (noise, gusts, drops); lander sim --seeds N "
+            "counts up from it",
         ),
     ] = 0
     physics_rate_hz: Annotated[
@@ -906,7 +913,9 @@ class SimConfig(_Model):
 class ConnectionConfig(_Model):
     url: str = Field(
         "udpin://0.0.0.0:14540",
-        description="the autopilot's MAVLink link, as MAVSDK names it: udpin://HOST:PORT, tcpout://HOST:PORT, serial:///dev/ttyX:BAUD",
+        description="the autopilot's MAVLink link, as MAVSDK names it: udpin://HOST:PORT, "
+        "tcpout://HOST:PORT, "
+        "serial:///dev/ttyX:BAUD",
     )
     ready_timeout_s: PositiveFloat = Field(
         60.0, description="wait this long for the autopilot to connect and be ready to arm, s"
@@ -916,7 +925,8 @@ class ConnectionConfig(_Model):
         Field(
             ge=20.0,
             le=200.0,
-            description="rate of the control loop and its velocity setpoints, Hz (PX4 needs at least 2, lander keeps 20 or more)",
+            description="rate of the control loop and its velocity setpoints, Hz (PX4 needs at least 2, "
+            "lander keeps 20 or more)",
         ),
     ] = 30.0
     link_timeout_s: PositiveFloat = Field(1.5, description="no telemetry this long: the link is lost, s")
@@ -992,7 +1002,8 @@ class MissionConfig(_Model):
     )
     sim: SimConfig | None = Field(
         None,
-        description="a simulated world: with it, lander fly flies the built-in fake vehicle (or a SITL), lander sim the lockstep simulator",
+        description="a simulated world: with it, lander fly flies the built-in fake vehicle (or a SITL), "
+        "lander sim the lockstep simulator",
     )
     recording: RecordingConfig = Field(
         default_factory=RecordingConfig, description="what is recorded to MCAP"
@@ -1069,6 +1080,9 @@ def _format_error(err: Any) -> str:
         return "unknown key (check the spelling; `lander config schema` lists every key)"
     if kind == "missing":
         return "required key is missing"
+    ctx = err.get("ctx") or {}
+    if kind == "too_long" and ctx.get("field_type") == "Tuple":
+        return f"needs {ctx['max_length']} numbers, got {ctx['actual_length']} ({err['input']!r})"
     if msg.startswith("Value error, "):
         msg = msg[len("Value error, ") :]
     if "input" in err and kind not in ("model_type", "dict_type"):
@@ -1092,12 +1106,40 @@ def _validate(
         return model.model_validate(data)
     except ValidationError as exc:
         issues = []
+        short_lists: dict[tuple[str | int, ...], int] = {}  # a list too short: one issue, not one per item
         for err in exc.errors():
             loc = [p for p in err["loc"] if not (isinstance(p, str) and p.startswith("function-"))]
+            item = loc[-1] if loc else None
+            if err["type"] == "missing" and isinstance(item, int) and isinstance(err["input"], list):
+                parent = tuple(loc[:-1])
+                short_lists[parent] = max(short_lists.get(parent, 0), item + 1)
+                continue
             target = _node_at(node, loc)
             line = target.start_mark.line + 1 if target is not None else None
             issues.append(ConfigIssue(_dotted([*prefix, *loc]), line, _format_error(err), file))
-        raise ConfigError(issues) from None
+        for parent, wanted in short_lists.items():
+            given = _node_at(node, list(parent))
+            got = _value_at(data, parent)
+            line = given.start_mark.line + 1 if given is not None else None
+            message = f"needs {wanted} numbers, got {len(got) if isinstance(got, list) else '?'} ({got!r})"
+            issues.append(ConfigIssue(_dotted([*prefix, *parent]), line, message, file))
+        raise ConfigError(by_line(issues)) from None
+
+
+def _value_at(data: Any, loc: Sequence[str | int]) -> Any:
+    for key in loc:
+        if isinstance(data, dict):
+            data = data.get(key)
+        elif isinstance(data, list) and isinstance(key, int) and key < len(data):
+            data = data[key]
+        else:
+            return None
+    return data
+
+
+def by_line(issues: Sequence[ConfigIssue]) -> list[ConfigIssue]:
+    """Issues in file order (those without a line first), so a person reads the file top down."""
+    return sorted(issues, key=lambda i: (i.file, i.line or 0, i.path))
 
 
 def load_pad(path: str | Path) -> PadConfig:
@@ -1229,6 +1271,7 @@ def mission_from_data(data: Any, path: str | Path, node: yaml.Node | None = None
             data["pad"] = load_pad(base / pad).model_dump(mode="json")
         except ConfigError as exc:
             issues += [ConfigIssue("pad", _line_of(node, ["pad"]), str(i), str(p)) for i in exc.issues]
+            del data["pad"]  # said once: validating the file's name as a layout would say it again
     camera = data.get("camera")
     if isinstance(camera, dict) and isinstance(camera.get("calibration_file"), str):
         if "intrinsics" in camera:
@@ -1253,7 +1296,7 @@ def mission_from_data(data: Any, path: str | Path, node: yaml.Node | None = None
     except ConfigError as exc:
         issues += exc.issues
     if issues:
-        raise ConfigError(issues)
+        raise ConfigError(by_line(issues))
     return mission
 
 

@@ -8,6 +8,7 @@ tree's validation already holds (types, ranges, the calibration and pad files lo
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from lander.config import ConfigIssue, MissionConfig, line_of, read_yaml
@@ -30,6 +31,10 @@ def preflight_issues(mission: MissionConfig, mission_path: str | Path) -> list[C
     if not data:
         issue([], "the file is empty: a mission needs at least its camera and, to simulate, a `sim:` section")
         return out
+    fence = _robot_leaves_geofence(mission)
+    if fence is not None:
+        fsm = data.get("fsm") if isinstance(data.get("fsm"), dict) else {}
+        issue(["fsm", "geofence_radius_m"] if "geofence_radius_m" in fsm else ["sim", "ugv"], fence)
     cam = mission.camera
     source = cam.source
     if source == "sim":
@@ -65,6 +70,50 @@ def preflight_issues(mission: MissionConfig, mission_path: str | Path) -> list[C
             f"{cam.intrinsics.width_px}x{cam.intrinsics.height_px}: calibrate at the video's resolution",
         )
     return out
+
+
+def soonest_landing_s(mission: MissionConfig) -> float:
+    """The soonest a simulated landing can end, in sim time: the fake autopilot's estimator, its
+    take-off, the climb to the search altitude and a descent from there (no search, no chase)."""
+    assert mission.sim is not None
+    ap, c, f = mission.sim.autopilot, mission.controller, mission.fsm
+    takeoff_m = mission.connection.autopilot_takeoff_altitude_m
+    roof_m = mission.sim.ugv.roof_height_m
+    return (
+        ap.estimator_ready_after_s
+        + takeoff_m / ap.takeoff_speed_mps
+        + abs(f.search_altitude_m - takeoff_m) / c.max_climb_speed_mps
+        + (f.search_altitude_m - roof_m) / max(c.descent_speed_far_mps, c.descent_speed_near_mps)
+    )
+
+
+def _robot_leaves_geofence(mission: MissionConfig) -> str | None:
+    """Why a simulated robot cannot be landed on inside the geofence, if it cannot: it starts
+    outside it, or drives out of it before the soonest landing could end."""
+    if mission.sim is None:
+        return None
+    from lander.sim.robot import GroundRobot
+
+    radius_m = mission.fsm.geofence_radius_m
+    robot = GroundRobot(mission.sim.ugv)
+    if math.hypot(*robot.position_ne_m) > radius_m:
+        return f"the simulated robot starts outside the {radius_m:g} m geofence (sim.ugv.start_ned_m)"
+    soonest_s = soonest_landing_s(mission)
+    step_s = 0.05
+    while robot.time_s < soonest_s:
+        robot.step(step_s)
+        if math.hypot(*robot.position_ne_m) > radius_m:
+            exit_s = robot.time_s
+            # the radius it would need by twice that time, leaving room for a search and a chase
+            while robot.time_s < 2.0 * soonest_s:
+                robot.step(step_s)
+            wanted_m = math.ceil(math.hypot(*robot.position_ne_m) / 10.0) * 10.0
+            return (
+                f"the simulated robot drives out of the {radius_m:g} m geofence {exit_s:.1f} s into the "
+                f"simulation, before the soonest landing could end (about {soonest_s:.0f} s): set "
+                f"fsm.geofence_radius_m to {wanted_m:g} or more"
+            )
+    return None
 
 
 def _video_size(mission: MissionConfig, source: str) -> tuple[int, int] | None:

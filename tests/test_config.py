@@ -60,8 +60,26 @@ def test_every_error_is_reported_at_once(tmp_path: Path) -> None:
 def test_missing_pad_file_is_a_clear_error(tmp_path: Path) -> None:
     with pytest.raises(ConfigError) as exc:
         load_mission(_write(tmp_path, "pad: nowhere.yaml\n"))
-    assert "pad file not found" in str(exc.value)
-    assert exc.value.issues[0].line == 1
+    [issue] = exc.value.issues  # said once (not again as "a valid dictionary" for the file's name)
+    assert "pad file not found" in issue.message
+    assert issue.line == 1
+
+
+def test_a_list_of_the_wrong_length_says_how_many_numbers(tmp_path: Path) -> None:
+    text = "sim:\n  uav:\n    start_ned_m: [1, 2]\n  ugv:\n    start_ned_m: [1, 2, 3]\n"
+    with pytest.raises(ConfigError) as exc:
+        load_mission(_write(tmp_path, text))
+    assert [(i.path, i.line, i.message) for i in exc.value.issues] == [
+        ("sim.uav.start_ned_m", 3, "needs 3 numbers, got 2 ([1, 2])"),
+        ("sim.ugv.start_ned_m", 5, "needs 2 numbers, got 3 ([1, 2, 3])"),
+    ]
+
+
+def test_errors_come_in_the_order_of_the_file(tmp_path: Path) -> None:
+    text = "sim:\n  ugv: {speed_mps: -3}\nfsm:\n  max_retries: -1\ncamera:\n  frame_rate_hz: 0\nname: 3\n"
+    with pytest.raises(ConfigError) as exc:
+        load_mission(_write(tmp_path, text))
+    assert [i.line for i in exc.value.issues] == [2, 4, 6, 7]
 
 
 def test_missing_mission_and_bad_yaml(tmp_path: Path) -> None:
@@ -142,6 +160,14 @@ def test_cli_schema_lists_sim_keys(capsys: pytest.CaptureFixture[str]) -> None:
         ("name: no-world\n", "camera.source: 'sim' needs a `sim:` section"),
         ("camera: {source: recordings/none.mp4}\n", "recordings/none.mp4: no such video file"),
         ("camera: {source: /dev/video97}\n", "no such camera device /dev/video97"),
+        (
+            "sim:\n  ugv: {path: straight, speed_mps: 8}\n",
+            "2: sim.ugv: the simulated robot drives out of the 60 m geofence 7.5 s into the simulation",
+        ),
+        (
+            "fsm: {geofence_radius_m: 20}\nsim:\n  ugv: {start_ned_m: [30, 0]}\n",
+            "1: fsm.geofence_radius_m: the simulated robot starts outside the 20 m geofence",
+        ),
     ],
 )
 def test_config_check_refuses_what_cannot_fly(
