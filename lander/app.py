@@ -24,7 +24,7 @@ import sys
 import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from enum import IntEnum
 from typing import Any
 
@@ -41,6 +41,7 @@ from lander.perception.frame import FrameResult, Perception, TrackingPerception
 from lander.pipeline import LandingPipeline, TickInputs
 from lander.record.base import NullRecorder, Recorder, TickTimings
 from lander.sim.harness import SimHarness
+from lander.summary import FlightSummary
 from lander.telemetry import Command, LandedState, Setpoint
 from lander.vehicle.base import Vehicle, VehicleError, VehicleFailure
 
@@ -78,74 +79,6 @@ class _Detection:
     detect_start_s: float
     detect_end_s: float
     result: FrameResult
-
-
-@dataclass
-class FlightSummary:
-    mission: str
-    outcome: str  # landed | missed | crashed | aborted | released | link_lost | vehicle_error | ...
-    exit_code: int
-    message: str = ""
-    time_to_land_s: float | None = None  # first accepted detection to first contact (truth when known)
-    touchdown_error_m: float | None = None  # by the simulator's truth, when there is one
-    touchdown_rel_speed_mps: tuple[float, float] | None = None  # horizontal, vertical
-    retries: int = 0
-    ticks: int = 0
-    frames: int = 0
-    detections: int = 0
-    setpoints_sent: int = 0
-    setpoint_rate_hz: float | None = None
-    max_setpoint_gap_s: float | None = None
-    loop_lag_max_s: float = 0.0
-    loop_lag_p99_s: float = 0.0
-    # this process's CPU (every thread: MAVSDK, camera, perception, recorder) from the first tick to
-    # the last, per tick: set-up and connecting are left out, so it sizes a companion computer
-    cpu_per_tick_s: float | None = None
-    recorder_cpu_per_tick_s: float | None = None  # the recorder's part of it, same ticks
-    frame_to_setpoint_p95_s: float | None = None
-    processing_p95_s: float | None = None
-    latency_ratio_p95: float | None = None
-    record_path: str | None = None
-    # a virtual camera around an external autopilot: frames rendered from its estimate, not truth
-    camera_estimate_frames: int | None = None
-    camera_fallbacks: int | None = None
-    camera_fallback_s: float | None = None
-    transitions: list[dict[str, Any]] = field(default_factory=list)
-
-    def as_json(self) -> dict[str, Any]:
-        return {k: v for k, v in self.__dict__.items()}
-
-    def lines(self) -> list[str]:
-        def f(x: float | None, unit: str, nd: int = 2) -> str:
-            return "n/a" if x is None else f"{x:.{nd}f} {unit}"
-
-        lat_ms = None if self.frame_to_setpoint_p95_s is None else self.frame_to_setpoint_p95_s * 1e3
-        proc_ms = None if self.processing_p95_s is None else self.processing_p95_s * 1e3
-        head = f"mission {self.mission}: {self.outcome} (exit {self.exit_code})"
-        out = [
-            head + (f" — {self.message}" if self.message else ""),
-            f"  time to land {f(self.time_to_land_s, 's', 1)}, "
-            f"touchdown error {f(self.touchdown_error_m, 'm', 3)}, retries {self.retries}",
-            f"  {self.ticks} ticks, {self.frames} frames, {self.detections} detections, "
-            f"{self.setpoints_sent} setpoints at {f(self.setpoint_rate_hz, 'Hz', 1)} "
-            f"(longest gap {f(self.max_setpoint_gap_s, 's', 3)})",
-            f"  frame→setpoint p95 {f(lat_ms, 'ms', 1)} vs processing p95 {f(proc_ms, 'ms', 1)}"
-            f" (ratio {f(self.latency_ratio_p95, '', 2).strip()}); event-loop lag max "
-            f"{self.loop_lag_max_s * 1e3:.1f} ms, p99 {self.loop_lag_p99_s * 1e3:.1f} ms",
-        ]
-        if self.camera_fallbacks:
-            out.append(
-                f"  camera fell back to the autopilot's estimate {self.camera_fallbacks} times, "
-                f"{self.camera_fallback_s or 0.0:.1f} s in all ({self.camera_estimate_frames} frames)"
-            )
-        if self.cpu_per_tick_s is not None:
-            line = f"  process CPU {self.cpu_per_tick_s * 1e3:.2f} ms per tick in flight"
-            if self.recorder_cpu_per_tick_s:
-                line += f", of which the recorder {self.recorder_cpu_per_tick_s * 1e3:.2f} ms"
-            out.append(line)
-        if self.record_path:
-            out.append(f"  recorded to {self.record_path}")
-        return out
 
 
 def _p(values: list[float], q: float) -> float | None:
@@ -197,6 +130,7 @@ class Flight:
         self._cpu_last_tick_s = (0.0, 0.0)
         self._disarm_requested_s: float | None = None
         self._in_control = False  # armed by us, or in offboard: a stop must hand over
+        self._handed_over_to: str | None = None  # the autopilot mode a stop handed over to
         self._perception: Perception | None = None
 
     # ------------------------------------------------------------------ run
@@ -583,6 +517,7 @@ class Flight:
                 await vehicle.land()
             else:
                 await vehicle.hold()
+            self._handed_over_to = self.mission.fsm.abort_action.value
         except VehicleError as exc:
             log.error("hand-over refused", error=exc.message)
 
@@ -650,6 +585,7 @@ class Flight:
             td_error = td.error_m
             rel_speed = (td.horizontal_speed_mps, td.vertical_speed_mps)
         use = self.sim.camera_use() if self.sim is not None else None
+        tel = self.vehicle.telemetry()
         gaps = np.diff(self._send_times_s) if len(self._send_times_s) > 1 else np.array([])
         rate = None
         if len(self._send_times_s) > 1:
@@ -688,6 +624,12 @@ class Flight:
             camera_fallbacks=use.fallbacks if use else None,
             camera_fallback_s=use.fallback_s if use else None,
             transitions=transitions,
+            final_phase=pipeline.fsm.phase.value if pipeline is not None else None,
+            handed_over_to=self._handed_over_to,
+            final_position_ned_m=tel.position_ned_m if tel is not None else None,
+            final_armed=tel.armed if tel is not None else None,
+            control_time_s=(self.clock.now_s() - pipeline.start_time_s) if pipeline is not None else None,
+            judged_by_truth=td is not None,
         )
 
 

@@ -18,7 +18,7 @@ import pytest
 from mcap.reader import make_reader
 
 import lander.app
-from lander.app import ExitCode, Flight, FlightSummary
+from lander.app import ExitCode, Flight
 from lander.config import MissionConfig, load_mission
 from lander.fsm import Phase
 from lander.record.mcap_recorder import McapRecorder
@@ -26,6 +26,7 @@ from lander.record.reader import read_log
 from lander.record.replay import replay
 from lander.sim.harness import BuiltInAutopilot, VirtualRobot
 from lander.sim.sitl import free_port as free_udp_port
+from lander.summary import FlightSummary
 from lander.wiring import build_flight
 
 MISSIONS = Path(__file__).resolve().parents[1] / "missions"
@@ -108,6 +109,8 @@ def test_lands_on_a_stationary_pad_and_records_every_tick(tmp_path: Path) -> Non
     assert summary.outcome == "landed", summary.lines()
     assert summary.exit_code == ExitCode.LANDED
     assert summary.touchdown_error_m is not None and summary.touchdown_error_m <= 0.20
+    assert ": LANDED on the pad, " in summary.lines()[0]
+    assert summary.final_armed is False  # and says so
     phases = _phases(summary)
     for phase in ("goto_search", "track", "descend", "commit", "touchdown", "disarm", "done"):
         assert phase in phases
@@ -164,7 +167,7 @@ def test_lands_on_a_pad_moving_at_one_metre_per_second(monkeypatch: pytest.Monke
     # the flight's own CPU, first tick to last, is measured and reported (it sizes a companion computer)
     assert summary.cpu_per_tick_s is not None and math.isfinite(summary.cpu_per_tick_s)
     assert summary.cpu_per_tick_s > 0.0
-    assert any("process CPU" in line and "per tick" in line for line in summary.lines())
+    assert any("CPU" in line and "per control tick" in line for line in summary.lines())
 
 
 def test_pilot_takeover_mid_descent_stops_commanding_for_good() -> None:
@@ -173,6 +176,7 @@ def test_pilot_takeover_mid_descent_stops_commanding_for_good() -> None:
     summary = asyncio.run(_fly(flight, Phase.DESCEND, lambda f: _fake(f).px4.inject_pilot_takeover()))
     assert summary.outcome == "released", summary.lines()
     assert summary.exit_code == ExitCode.PILOT
+    assert "lander stopped commanding at once; the pilot has the vehicle" in "\n".join(summary.lines())
     assert _phases(summary)[-1] == "released"
     stats = _fake(flight).stats
     announced = next(t for t, mode in stats.mode_announced if mode == "POSCTL")
@@ -192,6 +196,7 @@ def test_link_loss_is_a_safe_stop_with_a_non_zero_exit() -> None:
     summary = asyncio.run(_fly(flight, Phase.DESCEND, lambda f: _fake(f).px4.inject_link_drop(3.0)))
     assert summary.outcome == "link_lost", summary.lines()
     assert summary.exit_code == ExitCode.LINK_LOST
+    assert "the autopilot's own failsafe has the vehicle" in "\n".join(summary.lines())
     px4 = _fake(flight).px4
     # the autopilot's own failsafe held the vehicle, and it ends landing (ours or its own)
     assert any("setpoints lost" in e.text for e in px4.events)

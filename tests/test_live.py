@@ -12,13 +12,13 @@ from pathlib import Path
 import jsonschema
 import pytest
 
-from lander.app import FlightSummary
 from lander.cli import main
 from lander.config import load_mission
 from lander.record.live import LiveServer
 from lander.record.mcap_recorder import McapRecorder
 from lander.record.reader import read_log
 from lander.record.schemas import TOPICS
+from lander.summary import FlightSummary
 from lander.wiring import build_flight
 from tests.foxglove_client import BackgroundClient
 

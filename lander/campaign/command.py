@@ -5,13 +5,16 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
 from lander.campaign.executors import Executor, ExecutorError, LocalExecutor, RayExecutor
+from lander.campaign.runs import why_not_landed
 from lander.campaign.spec import Campaign
 from lander.campaign.stats import percentile
 from lander.campaign.store import StoreError
+from lander.summary import retries_words
 
 EXIT_BAD_INPUT = 2
 
@@ -51,6 +54,28 @@ def summary_of(records: list[dict[str, Any]]) -> dict[str, Any]:
         "time_to_land_s": pct("time_to_land_s"),
         "touchdown_error_m": pct("touchdown_error_m"),
     }
+
+
+def not_landed_counts(records: list[dict[str, Any]]) -> Counter[str]:
+    """How the runs that did not land ended: outcome and why."""
+    ended = (r for r in records if r.get("outcome") != "landed")
+    return Counter(f"{r.get('outcome')}: {why_not_landed(r)}" for r in ended)
+
+
+def run_line(r: dict[str, Any]) -> str:
+    """One run as a person reads it: how it ended and why, where and how fast it touched down."""
+    parts = [str(r.get("outcome"))]
+    if r.get("outcome") != "landed":
+        parts[0] += f" — {why_not_landed(r)}"
+    if r.get("touchdown_error_m") is not None:
+        parts.append(f"{r['touchdown_error_m']:.3f} m from the centre")
+    speed = r.get("touchdown_rel_speed_mps")
+    if speed is not None and r.get("outcome") in ("landed", "missed", "crashed"):
+        parts.append(f"contact {speed[1]:.2f} m/s down, {speed[0]:.2f} m/s across")
+    if r.get("time_to_land_s") is not None:
+        parts.append(f"{r['time_to_land_s']:.1f} s from first detection")
+    parts.append(retries_words(int(r.get("retries") or 0)))
+    return ", ".join(parts)
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -151,20 +176,15 @@ def cmd_sim(args: argparse.Namespace) -> int:
         return 0
     print(f"mission {mission.name}: {summary['landed']}/{summary['runs']} landed")
     for r in records:
-        extra = ""
-        if r.get("touchdown_error_m") is not None:
-            extra = f", error {r['touchdown_error_m']:.3f} m"
-        if r.get("time_to_land_s") is not None:
-            extra += f", {r['time_to_land_s']:.1f} s from first detection"
-        if r.get("error"):
-            extra += f", raised {r['error']}"
-        print(f"  seed {r['seed']}: {r['outcome']}{extra}, retries {r.get('retries')}")
+        print(f"  seed {r['seed']}: {run_line(r)}")
     t, e = summary["time_to_land_s"], summary["touchdown_error_m"]
     if t["p50"] is not None:
         print(
             f"time to land p50 {t['p50']:.1f} s, p95 {t['p95']:.1f} s; "
             f"touchdown error p50 {e['p50']:.3f} m, p95 {e['p95']:.3f} m"
         )
+    for why, n in not_landed_counts(records).most_common():
+        print(f"not landed, {n} of {len(records)}: {why}")
     return 1 if any(r.get("outcome") == "error" for r in records) else 0
 
 

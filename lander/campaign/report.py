@@ -1,7 +1,8 @@
 """A campaign's report: per-cell statistics, the plots an engineer reads, one Markdown page.
 
 Per cell: runs, landed, success rate with its 95 % Wilson interval, outcome counts, time to land
-and touchdown error (p50 / p95), and why the others did not land (the last transition's reason).
+and touchdown error (p50 / p95), and why the others did not land (the judge's verdict, or the last
+transition's reason and phase).
 Plots (matplotlib, drawn off-screen): success-rate heat maps over each pair of swept keys with the
 other keys pooled, touchdown-error distributions, time to land against the robot's speed, and
 outcomes per value of the first swept key.  ``report.md`` embeds them.
@@ -16,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from lander.campaign.runs import why_not_landed
 from lander.campaign.stats import percentile, wilson_interval
 from lander.campaign.store import read_campaign, read_runs
 
@@ -61,9 +63,7 @@ class CellStats:
             if record.get("touchdown_error_m") is not None:
                 self.errors_m.append(float(record["touchdown_error_m"]))
         else:
-            last = record.get("last_transition") or {}
-            why = record.get("error") or last.get("reason") or outcome
-            self.reasons[f"{outcome}: {why}"] += 1
+            self.reasons[f"{outcome}: {why_not_landed(record)}"] += 1
 
 
 @dataclass
@@ -288,7 +288,7 @@ def write_report(directory: Path, out_dir: Path | None = None) -> Path:
         lines += [
             "## Why the others did not land",
             "",
-            "| outcome: last transition's reason | runs |",
+            "| outcome: why (the judge, or the last transition and its phase) | runs |",
             "|---|---|",
         ]
         lines += [f"| {why} | {n} |" for why, n in reasons.most_common(20)]

@@ -169,3 +169,18 @@ def _fly(mission: MissionConfig, seed: int, record_dir: str | None, cell: str) -
         "detections": result.detections,
         "first_detection_s": result.first_detection_s,
     }
+
+
+def why_not_landed(record: dict[str, Any]) -> str:
+    """How a run that did not land ended, as a person reads it (no figures: runs count by it)."""
+    if record.get("error"):
+        return f"raised {record['error']}"
+    outcome = record.get("outcome")
+    if outcome == "missed":
+        return "touched down off the pad"
+    if outcome == "crashed":
+        return "touched down too fast"
+    last = record.get("last_transition") or {}
+    if last:
+        return f"{last.get('reason')} (in {last.get('from')})"
+    return "no transition recorded"
