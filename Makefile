@@ -8,12 +8,18 @@ MISSION ?= missions/sim-moving-1ms.yaml
 .PHONY: fly test sitl-test sitl-table lint typecheck bench campaign clean install
 
 $(BIN)/python:
+	@echo "make: creating $(VENV) (first run only)"
 	$(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
+# pip is quiet (its output runs to hundreds of lines); these lines say what the minute goes on
 $(STAMP): pyproject.toml | $(BIN)/python
+	@echo "make: installing lander and its dependencies into $(VENV) (first run: about a minute)"
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	@echo "make: compiling perception's kernels for this machine (once: about 15 s)"
+	$(BIN)/python -m lander.perception.warm
 	touch $(STAMP)
+	@echo "make: $(VENV) is ready"
 
 install: $(STAMP)
 

@@ -372,6 +372,12 @@ def bench_campaign_executors(runs: int = 12) -> None:
 
 
 def main() -> int:
+    import logging
+
+    from lander.logs import configure_logging
+
+    # the flights' own logs (info: every transition) would bury the figures: warnings and errors only
+    configure_logging(level=logging.WARNING)
     cv2.setNumThreads(1)
     if "campaign" in sys.argv:
         bench_campaign_executors()

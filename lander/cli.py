@@ -320,8 +320,12 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("config", help="check a mission file or print the JSON Schema")
-    p.add_argument("action", choices=["check", "schema"])
-    p.add_argument("file", nargs="?")
+    p.add_argument(
+        "action",
+        choices=["check", "schema"],
+        help="check: validate FILE and everything it needs to fly; schema: print the JSON Schema",
+    )
+    p.add_argument("file", nargs="?", help="the mission file (YAML) to check")
     p.set_defaults(func=cmd_config)
 
     p = sub.add_parser(
@@ -340,16 +344,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_pad)
 
     p = sub.add_parser("detect", help="detect the pad in one image")
-    p.add_argument("image")
-    p.add_argument("--config")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("image", help="an image file OpenCV reads (PNG, JPEG, ...)")
+    p.add_argument(
+        "--config", help="mission whose pad and camera to use (default: the thesis pad and camera)"
+    )
+    p.add_argument("--json", action="store_true", help="print the markers and pad pose as one JSON object")
     p.set_defaults(func=cmd_detect)
 
     p = sub.add_parser("sim", help="fly the mission's scenario in the lockstep simulator")
-    p.add_argument("--config", required=True)
-    p.add_argument("--seeds", type=int, default=1)
-    p.add_argument("--jobs", type=int, default=1, help="parallel processes")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--config", required=True, help="the mission file; it needs a `sim:` section")
+    p.add_argument(
+        "--seeds",
+        type=int,
+        default=1,
+        help="runs, one per seed from sim.seed up (default %(default)s)",
+    )
+    p.add_argument("--jobs", type=int, default=1, help="parallel processes (default %(default)s)")
+    p.add_argument("--json", action="store_true", help="print every run and the summary as one JSON object")
     p.add_argument(
         "--record", metavar="DIR", help="record each seed's run to DIR/<mission>-<cell>-seed<N>.mcap"
     )
@@ -364,7 +375,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_calibration_parsers(sub)
 
     p = sub.add_parser("replay", help="replay a flight log through the pipeline and report divergence")
-    p.add_argument("log")
+    p.add_argument("log", help="a flight log (.mcap) written by lander fly or lander sim --record")
     p.add_argument("--config", help="replay with this mission config instead of the recorded one")
     p.add_argument(
         "--from",
@@ -390,7 +401,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_plot)
 
     p = sub.add_parser("fly", help="fly the mission (the built-in fake vehicle when it has a `sim:` section)")
-    p.add_argument("--config", required=True)
+    p.add_argument("--config", required=True, help="the mission file (YAML); `lander config check` it first")
     p.add_argument("--record", help="record to this MCAP file (default: runs/<UTC time>-<mission>.mcap)")
     p.add_argument("--no-record", action="store_true", help="record nothing")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
@@ -408,7 +419,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "sim-vehicle", help="run the fake PX4 alone, for any MAVLink client (udpin://0.0.0.0:14540)"
     )
-    p.add_argument("--config", required=True)
+    p.add_argument("--config", required=True, help="a mission file with a `sim:` section")
     p.add_argument("--port", type=int, help="API port to send to (default sim.autopilot.api_port, 14540)")
     p.set_defaults(func=cmd_sim_vehicle)
     return parser

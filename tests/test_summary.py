@@ -127,3 +127,30 @@ def test_lander_sim_says_why_each_run_that_did_not_land_ended(
     out = capsys.readouterr().out
     assert "seed 0: aborted — no pad found within the search time (in search)" in out
     assert "not landed, 1 of 1: aborted: no pad found within the search time (in search)" in out
+
+
+def test_every_command_line_option_has_help_and_shows_its_default() -> None:
+    import argparse
+
+    from lander.cli import build_parser
+
+    missing: list[str] = []
+
+    def walk(parser: argparse.ArgumentParser, name: str) -> None:
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for sub_name, sub in action.choices.items():
+                    walk(sub, f"{name} {sub_name}")
+                continue
+            if isinstance(action, argparse._HelpAction | argparse._VersionAction):
+                continue
+            label = f"{name} {'/'.join(action.option_strings) or action.dest}"
+            if not action.help:
+                missing.append(f"{label}: no help")
+                continue
+            shown = action.default not in (None, False, argparse.SUPPRESS) and not action.required
+            if shown and "%(default)" not in action.help and "default" not in action.help:
+                missing.append(f"{label}: default {action.default!r} not shown")
+
+    walk(build_parser(), "lander")
+    assert not missing, "\n".join(missing)

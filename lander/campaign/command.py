@@ -195,29 +195,43 @@ def add_parsers(sub: Any) -> None:
     csub = p.add_subparsers(dest="campaign_command", required=True)
 
     r = csub.add_parser("run", help="run a campaign spec into a directory (resumes what is there)")
-    r.add_argument("spec")
+    r.add_argument("spec", help="a campaign spec (YAML), e.g. campaigns/shipped.yaml")
     r.add_argument(
         "--out", required=True, metavar="DIR", help="results: DIR/runs.jsonl, the spec and its cells"
     )
-    r.add_argument("--executor", choices=["local", "ray"], default="local")
+    r.add_argument(
+        "--executor",
+        choices=["local", "ray"],
+        default="local",
+        help="local: processes on this machine; ray: a Ray cluster (pip install 'lander[ray]') "
+        "(default %(default)s)",
+    )
     r.add_argument("--jobs", type=int, help="parallel runs (default: every CPU)")
     r.add_argument(
-        "--ray-address", default="auto", help="Ray cluster: auto (ray start), HOST:PORT, or local (private)"
+        "--ray-address",
+        default="auto",
+        help="Ray cluster: auto (one `ray start` made), HOST:PORT, or local (a private one) "
+        "(default %(default)s)",
     )
     r.set_defaults(func=cmd_run)
 
     r = csub.add_parser("report", help="statistics, plots and report.md of a campaign directory")
-    r.add_argument("dir")
+    r.add_argument("dir", help="a campaign directory (lander campaign run --out)")
     r.add_argument("--out", metavar="REPORT_DIR", help="default: DIR/report")
     r.set_defaults(func=cmd_report)
 
     r = csub.add_parser(
         "compare", help="paired tests between two campaign directories; exit 1 on a regression"
     )
-    r.add_argument("base")
-    r.add_argument("new")
-    r.add_argument("--alpha", type=float, default=0.05, help="family-wise significance level (Holm)")
-    r.add_argument("--json", action="store_true")
+    r.add_argument("base", help="the campaign directory to compare against")
+    r.add_argument("new", help="the campaign directory of the change, same spec and seeds")
+    r.add_argument(
+        "--alpha",
+        type=float,
+        default=0.05,
+        help="family-wise significance level, Holm-corrected (default %(default)s)",
+    )
+    r.add_argument("--json", action="store_true", help="print the comparison as one JSON object")
     r.set_defaults(func=cmd_compare)
 
     r = csub.add_parser("schema", help="print the JSON Schema of a campaign file")

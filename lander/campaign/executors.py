@@ -9,6 +9,7 @@ asked for: it is an optional extra (``pip install 'lander[ray]'``).
 
 from __future__ import annotations
 
+import logging
 import multiprocessing
 import os
 from collections.abc import Iterator
@@ -113,10 +114,13 @@ class RayExecutor:
             try:
                 if self.address == "local":
                     ray.init(
-                        num_cpus=self.jobs or os.cpu_count(), include_dashboard=False, log_to_driver=False
+                        num_cpus=self.jobs or os.cpu_count(),
+                        include_dashboard=False,
+                        log_to_driver=False,
+                        logging_level=logging.WARNING,  # its start-up chatter would bury the results
                     )
                 else:
-                    ray.init(address=self.address, log_to_driver=False)
+                    ray.init(address=self.address, log_to_driver=False, logging_level=logging.WARNING)
             except (ConnectionError, RuntimeError, ValueError) as exc:
                 raise ExecutorError(f"cannot reach a Ray cluster at {self.address!r}: {exc}") from None
         try:
