@@ -154,3 +154,26 @@ def test_every_command_line_option_has_help_and_shows_its_default() -> None:
 
     walk(build_parser(), "lander")
     assert not missing, "\n".join(missing)
+
+
+def test_the_troubleshooting_table_quotes_messages_lander_really_prints() -> None:
+    """docs/field.md tells a user what each message means: each one it quotes must exist."""
+    import re
+
+    root = Path(__file__).resolve().parents[1]
+    doc = (root / "docs/field.md").read_text()
+    table = doc.split("## Troubleshooting", 1)[1].split("\n## ", 1)[0]
+    source = "\n".join(p.read_text() for p in (root / "lander").rglob("*.py"))
+    quoted = [
+        re.findall(r"`([^`]+)`", row.split("|")[1]) for row in table.splitlines() if row.startswith("| `")
+    ]
+    checked = 0
+    for messages in quoted:
+        for message in messages:
+            # the fixed words: up to an ellipsis, a figure or a url the message fills in
+            words = re.split(r"…|\d|udpin://|/dev/", message)[0].strip(" (:")
+            if len(words) < 6:
+                continue
+            assert words in source, f"docs/field.md quotes {message!r}; lander prints no {words!r}"
+            checked += 1
+    assert checked >= 12
