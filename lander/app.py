@@ -42,7 +42,7 @@ from lander.pipeline import LandingPipeline, TickInputs
 from lander.record.base import NullRecorder, Recorder, TickTimings
 from lander.sim.harness import SimHarness
 from lander.summary import FlightSummary
-from lander.telemetry import Command, LandedState, Setpoint
+from lander.telemetry import Command, LandedState, LandingTarget, Setpoint
 from lander.vehicle.base import Vehicle, VehicleError, VehicleFailure
 
 log = structlog.get_logger("lander.fly")
@@ -131,6 +131,7 @@ class Flight:
         self._disarm_requested_s: float | None = None
         self._in_control = False  # armed by us, or in offboard: a stop must hand over
         self._handed_over_to: str | None = None  # the autopilot mode a stop handed over to
+        self._delegated = False  # delegate mode: the precision landing was handed over
         self._perception: Perception | None = None
 
     # ------------------------------------------------------------------ run
@@ -250,6 +251,9 @@ class Flight:
         if ready not in done:
             return "interrupted", ExitCode.INTERRUPTED, "stopped by a signal before take-off"
         ready.result()  # raises the vehicle's not-ready error
+        if m.controller.mode == "delegate":
+            # before take-off: a precision landing that cannot work must not be flown to
+            await vehicle.check_precision_landing()
         source = await asyncio.to_thread(self._open_camera)  # off the loop: building one is not free
         self.capture = CameraCapture(
             source,
@@ -373,7 +377,7 @@ class Flight:
                 self._cpu_last_tick_s = (time.process_time(), self.recorder.cpu_time_s())
                 if self._cpu_first_tick_s is None:
                     self._cpu_first_tick_s = self._cpu_last_tick_s
-                sent = await self._act(out.command, out.setpoint)
+                sent = await self._act(out.command, out.setpoint, out.landing_target)
                 sent_s = self.clock.now_s()
                 last_sent_s = sent_s  # the deadline runs from the last tick, sent or not
                 if sent is not None:
@@ -414,9 +418,18 @@ class Flight:
             await self._safe_stop("interrupted")
             return "interrupted", ExitCode.INTERRUPTED, "stopped by a signal"
 
-    async def _act(self, command: Command, setpoint: Setpoint | None) -> Setpoint | None:
+    async def _act(
+        self, command: Command, setpoint: Setpoint | None, target: LandingTarget | None = None
+    ) -> Setpoint | None:
         vehicle = self.vehicle
         if vehicle.released or command is Command.RELEASE:
+            return None
+        if command is Command.DELEGATE:
+            if not self._delegated:
+                self._delegated = True
+                await vehicle.start_precision_landing()
+            if target is not None:
+                await vehicle.send_landing_target(target)
             return None
         if command in (Command.DISARM, Command.FORCE_DISARM):
             now = self.clock.now_s()
@@ -630,6 +643,7 @@ class Flight:
             final_armed=tel.armed if tel is not None else None,
             control_time_s=(self.clock.now_s() - pipeline.start_time_s) if pipeline is not None else None,
             judged_by_truth=td is not None,
+            landing_targets_sent=self.vehicle.landing_targets_sent,
         )
 
 

@@ -392,8 +392,32 @@ class PidConfig(_Model):
     )
 
 
+class DelegateConfig(_Model):
+    """Delegate mode (``controller.mode: delegate``): the autopilot's own precision landing flies
+    the descent, fed with lander's target (docs/delegate.md)."""
+
+    frame: Literal["auto", "local_ned", "body_frd", "angles"] = Field(
+        "auto",
+        description="how LANDING_TARGET carries the pad: auto picks what the autopilot takes (PX4 "
+        "v1.17: local_ned; ArduPilot: body_frd); angles is the irlock form",
+    )
+    hand_over_height_m: PositiveFloat | None = Field(
+        None,
+        description="hand over to the autopilot once aligned at or below this height over the pad, m "
+        "(null: as soon as the pad is inside the descent cone)",
+    )
+
+
 class ControllerConfig(_Model):
     """The landing gates and limits every controller keeps, and the cascade's own terms."""
+
+    mode: Literal["offboard", "delegate"] = Field(
+        "offboard",
+        description="offboard: lander flies the landing with velocity setpoints; delegate: lander finds "
+        "and centres over the pad, then the autopilot's precision landing lands on it, fed with "
+        "LANDING_TARGET at the camera rate",
+    )
+    delegate: DelegateConfig = Field(default_factory=DelegateConfig, description="delegate mode's settings")
 
     type: Literal["cascade"] = Field(
         "cascade",
@@ -849,6 +873,12 @@ class SimAutopilotConfig(_Model):
         3.75,
         description="first contact to the land detector's 'landed' (PX4 v1.17 SITL: p50 3.75 s, "
         "1.1-14 s over 33 flights; ArduPilot SITL 1.4 s); disarming is refused until then",
+    )
+    precland_target_timeout_s: PositiveFloat = Field(
+        5.0, description="PX4 PLD_BTOUT: precision landing takes a target older than this as lost, s"
+    )
+    precland_acceptance_radius_m: PositiveFloat = Field(
+        0.2, description="PX4 PLD_HACC_RAD: over the target within this, the precision landing descends, m"
     )
     hold_kp_per_s: PositiveFloat = Field(
         1.0, description="fake autopilot's hold and land: velocity per metre of position error, 1/s"

@@ -24,6 +24,8 @@ class Phase(StrEnum):
     LOST = "lost"  # no fresh fix: follow the prediction, hold altitude
     REACQUIRE = "reacquire"  # prediction expired: climb back to the search altitude
     GO_AROUND = "go_around"  # predicted miss or misaligned low: climb and realign
+    # delegate mode: the autopilot's precision landing has the vehicle, lander sends it the target
+    DELEGATED = "delegated"
     TOUCHDOWN = "touchdown"
     DISARM = "disarm"
     DONE = "done"
@@ -70,6 +72,7 @@ class Event(StrEnum):
     FIX_STALE = "fix_stale"
     PREDICTION_EXPIRED = "prediction_expired"
     CLIMB_DONE = "climb_done"
+    HAND_OVER = "hand_over"  # delegate mode: centred over the pad on a fresh fix
 
 
 _FAILSAFES = (Event.BATTERY_LOW, Event.GEOFENCE, Event.MISSION_TIMEOUT)
@@ -81,6 +84,10 @@ TRANSITIONS: dict[tuple[Phase, Event], Phase] = {
     (Phase.SEARCH, Event.PAD_TRACKED): Phase.TRACK,
     (Phase.SEARCH, Event.SEARCH_TIMEOUT): Phase.ABORT,
     (Phase.TRACK, Event.ALIGNED): Phase.DESCEND,
+    (Phase.TRACK, Event.HAND_OVER): Phase.DELEGATED,
+    (Phase.DESCEND, Event.HAND_OVER): Phase.DELEGATED,  # with delegate.hand_over_height_m
+    # the autopilot lands and disarms by itself (PX4 COM_DISARM_LAND, ArduPilot's LAND)
+    (Phase.DELEGATED, Event.DISARMED): Phase.DONE,
     (Phase.TRACK, Event.FIX_STALE): Phase.LOST,
     (Phase.DESCEND, Event.MISALIGNED): Phase.TRACK,
     (Phase.DESCEND, Event.COMMIT_OK): Phase.COMMIT,
@@ -101,7 +108,7 @@ TRANSITIONS: dict[tuple[Phase, Event], Phase] = {
     (Phase.DISARM, Event.DISARM_TIMEOUT): Phase.ABORT,
 }
 # Failsafes and a pilot's takeover apply in every phase that still flies.
-for _phase in AIRBORNE:
+for _phase in AIRBORNE | {Phase.DELEGATED}:
     for _event in _FAILSAFES:
         TRANSITIONS[(_phase, _event)] = Phase.ABORT
 for _phase in Phase:
@@ -207,6 +214,8 @@ class Guards:
             out.append((Event.MISSION_TIMEOUT, "mission time limit reached"))
         if not obs.armed and phase is Phase.DISARM:
             out.append((Event.DISARMED, "vehicle disarmed"))
+        if not obs.armed and phase is Phase.DELEGATED:
+            out.append((Event.DISARMED, "the autopilot landed and disarmed"))
         if phase is Phase.DISARM and time_in_phase_s >= f.disarm_timeout_s:
             out.append((Event.DISARM_TIMEOUT, "the autopilot refused to disarm: its own land takes over"))
         if phase is Phase.TOUCHDOWN and time_in_phase_s >= f.disarm_delay_s:
@@ -246,7 +255,12 @@ class Guards:
             out.append((Event.MISS_PREDICTED, "below the commit height but would miss the pad"))
         if fresh:
             out.append((Event.PAD_TRACKED, "pad detected"))
-            if aligned:
+            low_enough = c.delegate.hand_over_height_m is None or (
+                obs.height_m is not None and obs.height_m <= c.delegate.hand_over_height_m
+            )
+            if aligned and c.mode == "delegate" and low_enough:
+                out.append((Event.HAND_OVER, "over the pad: the autopilot's precision landing takes it"))
+            elif aligned:
                 out.append((Event.ALIGNED, "inside the descent cone"))
             if misaligned:
                 out.append((Event.MISALIGNED, "outside the descent cone"))

@@ -16,6 +16,7 @@ from lander.config import AbortAction, MissionConfig
 from lander.control import make_controller
 from lander.control.base import Controller, ControlOutput, PhaseTargets, TargetKind, VehicleState
 from lander.control.contact import ContactDetector
+from lander.control.delegate import landing_target
 from lander.control.landing import (
     DescentGate,
     descent_speed_mps,
@@ -33,7 +34,7 @@ from lander.estimation.target import PositionHistory, TargetEstimate, TargetFilt
 from lander.frames import rot_from_rpy, wrap_angle_rad
 from lander.fsm import AIRBORNE, Event, Guards, Observations, Phase, StateMachine, Transition
 from lander.perception.frame import FrameResult
-from lander.telemetry import Command, FlightMode, LandedState, Setpoint, Telemetry
+from lander.telemetry import Command, FlightMode, LandedState, LandingTarget, Setpoint, TargetFrame, Telemetry
 
 Vec = NDArray[np.float64]
 
@@ -74,6 +75,7 @@ class TickOutput:
     phase: Phase
     transition: Transition | None
     record: TickRecord
+    landing_target: LandingTarget | None = None  # delegate mode: the message to send this tick
 
 
 def _finite(values: tuple[float, ...]) -> bool:
@@ -105,6 +107,12 @@ class LandingPipeline:
         self.lean_ne: tuple[float, float] | None = None  # the lean now (view features only)
         self.search_target_ne_m: tuple[float, float] | None = None
         self.descent_gate: DescentGate | None = None
+        # delegate mode: the pad's size for the target's angular size, the frame asked for
+        self.pad_radius_m = max(
+            math.hypot(*mk.center_xy_m) + mk.side_m / math.sqrt(2.0) for mk in mission.pad.markers
+        )
+        frame = mission.controller.delegate.frame
+        self.target_frame = None if frame == "auto" else TargetFrame(frame)
 
     def _fix_age_s(self, now_s: float) -> float | None:
         return None if self.last_fix_capture_s is None else now_s - self.last_fix_capture_s
@@ -157,6 +165,11 @@ class LandingPipeline:
         self.search_target_ne_m = None
         self.descent_gate = None
         setpoint, command, control = self._act(t, dt, tel, pos, nav, vel, est, pos_ok, height, err_h)
+        target = None
+        if command is Command.DELEGATE and update is not None and update.accepted and est is not None:
+            # one message per accepted fix (the camera's rate), so the autopilot's own timeout
+            # sees a lost pad as lost
+            target = landing_target(t, est, nav, pos, tel.attitude, self.pad_radius_m, self.target_frame)
         record = TickRecord(
             t,
             self.fsm.phase,
@@ -171,7 +184,7 @@ class LandingPipeline:
             self.descent_gate,
             (float(nav[0]), float(nav[1]), float(nav[2])),
         )
-        return TickOutput(t, setpoint, command, self.fsm.phase, transition, record)
+        return TickOutput(t, setpoint, command, self.fsm.phase, transition, record, target)
 
     def _ingest(self, frame: FrameResult | None) -> UpdateResult | None:
         if frame is None or frame.fix is None:
@@ -234,7 +247,7 @@ class LandingPipeline:
         wp = m.fsm.search_waypoint_ned_m
         obs = Observations(
             time_s=t,
-            offboard_lost=self.seen_offboard and tel.flight_mode is not FlightMode.OFFBOARD,
+            offboard_lost=self._pilot_has_it(tel),
             landed=tel.landed_state is LandedState.ON_GROUND,
             contact=contact,
             armed=tel.armed,
@@ -254,6 +267,15 @@ class LandingPipeline:
             climb_remaining_m=climb_remaining,
         )
         return obs, height, err_h, miss
+
+    def _pilot_has_it(self, tel: Telemetry) -> bool:
+        """The flight mode says someone else has the vehicle: out of offboard after lander had it,
+        or, delegated, in a mode that is neither the precision landing lander asked for (LAND, or
+        one MAVSDK cannot name: PX4's PRECLAND) nor still offboard before the switch."""
+        if self.fsm.phase is Phase.DELEGATED:
+            ours = (FlightMode.OFFBOARD, FlightMode.LAND, FlightMode.OTHER)
+            return tel.armed and tel.flight_mode not in ours
+        return self.seen_offboard and tel.flight_mode is not FlightMode.OFFBOARD
 
     def _enter(self, tr: Transition, pos: Vec, height_m: float | None) -> None:
         if tr.target in (Phase.TRACK, Phase.LOST, Phase.SEARCH):
@@ -302,6 +324,8 @@ class LandingPipeline:
             return None, Command.LAND if m.fsm.abort_action is AbortAction.LAND else Command.HOLD, None
         if phase is Phase.DONE:
             return None, Command.NONE, None
+        if phase is Phase.DELEGATED:
+            return None, Command.DELEGATE, None  # no setpoints: the autopilot flies
         yaw = self._yaw(dt, tel, est)
         vehicle = VehicleState(pos, nav, vel, dt)
         if not pos_ok:

@@ -79,6 +79,7 @@ class FlightSummary:
     final_armed: bool | None = None
     control_time_s: float | None = None  # from lander taking control to the end
     judged_by_truth: bool = False  # a simulator's truth judged the touchdown
+    landing_targets_sent: int = 0  # delegate mode: LANDING_TARGET messages to the autopilot
 
     def as_json(self) -> dict[str, Any]:
         return {k: v for k, v in self.__dict__.items()}
@@ -148,6 +149,8 @@ class FlightSummary:
             if self.max_setpoint_gap_s is not None:
                 link += f" (longest gap {self.max_setpoint_gap_s:.3f} s)"
             link += f"; {self.frames} frames, the pad seen in {self.detections}"
+            if self.landing_targets_sent:
+                link += f"; {self.landing_targets_sent} landing targets to the autopilot's precision landing"
             out.append(link)
         if self.frame_to_setpoint_p95_s is not None:
             latency_ms = self.frame_to_setpoint_p95_s * 1e3

@@ -55,6 +55,31 @@ class Command(StrEnum):
     LAND = "land"  # hand over to the autopilot's own landing
     HOLD = "hold"  # leave offboard and hover
     RELEASE = "release"  # stop commanding at once: a pilot took over
+    # delegate mode: the autopilot's own precision landing flies; lander sends it the target
+    DELEGATE = "delegate"
+
+
+class TargetFrame(StrEnum):
+    """How a LANDING_TARGET message carries the pad (which autopilot takes which: docs/delegate.md)."""
+
+    LOCAL_NED = "local_ned"  # position in the autopilot's local NED frame (PX4)
+    BODY_FRD = "body_frd"  # position relative to the vehicle, body axes (ArduPilot)
+    ANGLES = "angles"  # irlock-style angles off the optical axis, and a distance
+
+
+@dataclass(frozen=True, slots=True)
+class LandingTarget:
+    """The pad as delegate mode tells the autopilot, every form of it: the adapter puts the one
+    its autopilot takes (``frame``) on the wire.  Stamped with the tick's time on lander's clock."""
+
+    time_s: float
+    position_ned_m: tuple[float, float, float]  # in the autopilot's local NED frame
+    offset_frd_m: tuple[float, float, float]  # pad minus vehicle, body forward-right-down
+    angle_x_rad: float  # to the right of the optical axis (LANDING_TARGET.angle_x)
+    angle_y_rad: float  # towards the tail (LANDING_TARGET.angle_y, as ArduPilot reads it)
+    distance_m: float
+    size_rad: float  # the pad's angular size
+    frame: TargetFrame | None  # None: the one the autopilot takes (its profile says)
 
 
 @dataclass(frozen=True, slots=True)

@@ -19,7 +19,7 @@ from lander.fsm import Transition
 from lander.perception.detector import MarkerDetection
 from lander.perception.frame import FrameResult
 from lander.perception.pose import PadFix, Rejection
-from lander.telemetry import Command, FlightMode, LandedState, Setpoint, Telemetry
+from lander.telemetry import Command, FlightMode, LandedState, LandingTarget, Setpoint, TargetFrame, Telemetry
 
 _OPTIONS = orjson.OPT_SERIALIZE_NUMPY
 
@@ -149,6 +149,37 @@ def setpoint_from_json(d: dict[str, Any] | None) -> Setpoint | None:
         return None
     v = d["velocity_ned_mps"]
     return Setpoint((_num(v[0]), _num(v[1]), _num(v[2])), _num(d["yaw_deg"]))
+
+
+def landing_target_to_json(t: LandingTarget | None) -> dict[str, Any] | None:
+    if t is None:
+        return None
+    return {
+        "time_s": t.time_s,
+        "position_ned_m": list(t.position_ned_m),
+        "offset_frd_m": list(t.offset_frd_m),
+        "angle_x_rad": t.angle_x_rad,
+        "angle_y_rad": t.angle_y_rad,
+        "distance_m": t.distance_m,
+        "size_rad": t.size_rad,
+        "frame": None if t.frame is None else t.frame.value,
+    }
+
+
+def landing_target_from_json(d: dict[str, Any] | None) -> LandingTarget | None:
+    if d is None:
+        return None
+    p, o = d["position_ned_m"], d["offset_frd_m"]
+    return LandingTarget(
+        _num(d["time_s"]),
+        (_num(p[0]), _num(p[1]), _num(p[2])),
+        (_num(o[0]), _num(o[1]), _num(o[2])),
+        _num(d["angle_x_rad"]),
+        _num(d["angle_y_rad"]),
+        _num(d["distance_m"]),
+        _num(d["size_rad"]),
+        None if d.get("frame") is None else TargetFrame(d["frame"]),
+    )
 
 
 def transition_to_json(t: Transition | None) -> dict[str, Any] | None:

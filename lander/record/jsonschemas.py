@@ -239,6 +239,21 @@ _SETPOINT = _obj(
     {"velocity_ned_mps": _vec(3, "velocity, NED, m/s"), "yaw_deg": _num("heading, degrees from north")},
     nullable=True,
 )
+_LANDING_TARGET = _obj(
+    "delegate mode: the LANDING_TARGET sent this tick, every form of it (frame: the one on the wire; "
+    "null: the autopilot's own)",
+    {
+        "time_s": _num(_T),
+        "position_ned_m": _vec(3, "the pad in the autopilot's local NED frame, m"),
+        "offset_frd_m": _vec(3, "pad minus vehicle, body forward-right-down, m"),
+        "angle_x_rad": _num("off the optical axis to the right, rad"),
+        "angle_y_rad": _num("off the optical axis towards the tail, rad"),
+        "distance_m": _num("to the pad, m"),
+        "size_rad": _num("the pad's angular size, rad"),
+        "frame": {"type": ["string", "null"], "description": "local_ned, body_frd, angles, or null"},
+    },
+    nullable=True,
+)
 _TRANSITION_PROPS = {
     "time_s": _num(_T),
     "from": _str("phase left"),
@@ -372,6 +387,7 @@ LANDER: dict[str, Schema] = {
             "phase": _str("phase after the tick"),
             "transition": {**_obj("the transition this tick", _TRANSITION_PROPS), "type": ["object", "null"]},
             "sent": _SETPOINT,
+            "landing_target": _LANDING_TARGET,
         },
     ),
 }

@@ -39,6 +39,7 @@ from lander.record.base import TickTimings
 from lander.record.codec import (
     encode_json,
     frame_result_to_json,
+    landing_target_to_json,
     setpoint_to_json,
     telemetry_to_json,
     transition_to_json,
@@ -569,6 +570,7 @@ class McapRecorder:
                 "phase": output.phase.value,
                 "transition": transition_to_json(output.transition),
                 "sent": setpoint_to_json(sent),
+                "landing_target": landing_target_to_json(output.landing_target),
             },
         )
         self.ticks_written += 1

@@ -21,7 +21,12 @@ from lander.config import MissionConfig
 from lander.frames import Attitude
 from lander.perception.frame import FrameResult, Perception, TrackingPerception
 from lander.pipeline import LandingPipeline, TickInputs
-from lander.record.codec import frame_result_from_json, setpoint_from_json, telemetry_from_json
+from lander.record.codec import (
+    frame_result_from_json,
+    landing_target_from_json,
+    setpoint_from_json,
+    telemetry_from_json,
+)
 from lander.record.protobuf import DecodedImage
 from lander.record.reader import FlightLog, LogError
 
@@ -105,6 +110,17 @@ def _setpoint_diff(a: Any, b: Any) -> float:
     return float(max(abs(x - y) for x, y in zip(a.velocity_ned_mps, b.velocity_ned_mps, strict=True)))
 
 
+def _target_diff(a: Any, b: Any) -> float:
+    """Delegate mode's decision is the message sent: how far two landing targets differ, m (a
+    message sent on one side only is a divergence of any size)."""
+    if a is None and b is None:
+        return 0.0
+    if a is None or b is None:
+        return math.inf
+    pairs = zip((*a.position_ned_m, *a.offset_frd_m), (*b.position_ned_m, *b.offset_frd_m), strict=True)
+    return float(max(abs(x - y) for x, y in pairs))
+
+
 def replay(log: FlightLog, mission: MissionConfig | None = None, source: str = "detections") -> ReplayReport:
     if source not in ("detections", "frames"):
         raise ValueError(f"unknown replay source {source!r}")
@@ -135,6 +151,8 @@ def replay(log: FlightLog, mission: MissionConfig | None = None, source: str = "
         out = pipeline.step(TickInputs(float(tick["time_s"]), telemetry_from_json(tick["telemetry"]), frame))
         recorded_sp = setpoint_from_json(tick["setpoint"])
         diff = _setpoint_diff(out.setpoint, recorded_sp)
+        recorded_target = landing_target_from_json(tick.get("landing_target"))
+        diff = max(diff, _target_diff(out.landing_target, recorded_target))
         recorded_tr = tick.get("transition")
         tr = out.transition
         transition_differs = (tr is None) != (recorded_tr is None) or (

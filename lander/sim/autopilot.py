@@ -36,6 +36,7 @@ class Px4Mode(Enum):
     HOLD = (4, 3)  # AUTO_LOITER
     RTL = (4, 5)
     LAND = (4, 6)
+    PRECLAND = (4, 9)  # AUTO_PRECLAND
     OFFBOARD = (6, 0)
 
     @property
@@ -62,6 +63,7 @@ _FLIGHT_MODE = {
     Px4Mode.HOLD: FlightMode.HOLD,
     Px4Mode.RTL: FlightMode.RETURN,
     Px4Mode.LAND: FlightMode.LAND,
+    Px4Mode.PRECLAND: FlightMode.OTHER,  # MAVSDK has no name for it
     Px4Mode.OFFBOARD: FlightMode.OFFBOARD,
 }
 
@@ -110,6 +112,11 @@ class FakePx4:
             q.armed = True  # a scenario that starts airborne starts armed, holding
         self.telemetry_state: Telemetry = self.world.telemetry(0.0)
         self._last_telemetry_s = 0.0
+        # precision landing (a stand-in for PX4's, docs/delegate.md): the last target, in the
+        # estimate's frame, and when it came
+        self.target_ned_m: Vec | None = None
+        self.target_s: float | None = None
+        self.landing_targets = 0
 
     # ------------------------------------------------------------------ queries
     @property
@@ -193,6 +200,19 @@ class FakePx4:
         self._set_mode(mode, why)
         return Result.ACCEPTED
 
+    def landing_target(self, position_ned_m: tuple[float, float, float]) -> None:
+        """A LANDING_TARGET in the local NED frame (the estimate's): where precision landing aims."""
+        target = np.asarray(position_ned_m, np.float64)
+        if not np.all(np.isfinite(target)):
+            self._log("non-finite landing target ignored")
+            return
+        self.target_ned_m = target
+        self.target_s = self.time_s
+        self.landing_targets += 1
+
+    def _target_valid(self) -> bool:
+        return self.target_s is not None and self.time_s - self.target_s <= self.cfg.precland_target_timeout_s
+
     def velocity_setpoint(self, velocity_ned_mps: tuple[float, float, float], yaw_rad: float | None) -> None:
         v = np.asarray(velocity_ned_mps, np.float64)
         if not np.all(np.isfinite(v)):
@@ -248,6 +268,8 @@ class FakePx4:
         elif self.mode is Px4Mode.LAND:
             v = kp * (self.hold_target_ned_m - pos)
             v[2] = self.cfg.land_speed_mps
+        elif self.mode is Px4Mode.PRECLAND:
+            v = self._precland_velocity(pos)
         elif self.mode in (Px4Mode.HOLD, Px4Mode.POSCTL, Px4Mode.ALTCTL, Px4Mode.MANUAL, Px4Mode.RTL):
             v = kp * (self.hold_target_ned_m - pos)
             if q.on_ground:
@@ -257,6 +279,24 @@ class FakePx4:
         speed = float(np.hypot(v[0], v[1]))
         if speed > self.cfg.max_speed_mps:
             v[:2] *= self.cfg.max_speed_mps / speed
+        return v
+
+    def _precland_velocity(self, pos: Vec) -> Vec:
+        """PX4's precision landing, reduced: over a valid target it descends at the land speed,
+        off it (beyond PLD_HACC_RAD) it holds height and moves over; a target older than PLD_BTOUT
+        is lost and it lands where it is (PX4's fallback; its climb to search is not modelled)."""
+        v = self.cfg.hold_kp_per_s * (self.hold_target_ned_m - pos)
+        if self._target_valid():
+            assert self.target_ned_m is not None
+            # the target is in the estimate's frame: the vehicle's estimate error carries over
+            estimate_error = np.asarray(self.telemetry_state.position_ned_m) - pos
+            target_truth = self.target_ned_m - estimate_error
+            self.hold_target_ned_m = np.array([target_truth[0], target_truth[1], pos[2]])
+            v = self.cfg.hold_kp_per_s * (self.hold_target_ned_m - pos)
+            off = float(np.hypot(*(target_truth[:2] - pos[:2])))
+            v[2] = self.cfg.land_speed_mps if off <= self.cfg.precland_acceptance_radius_m else 0.0
+        else:
+            v[2] = self.cfg.land_speed_mps
         return v
 
     def _land_detector(self) -> None:
@@ -271,7 +311,7 @@ class FakePx4:
             if not takeoff_pending and self.time_s - self.landed_since_s >= self.cfg.disarm_after_land_s:
                 q.armed = False
                 self._log("auto-disarmed after landing")
-                if self.mode is Px4Mode.LAND:
+                if self.mode in (Px4Mode.LAND, Px4Mode.PRECLAND):
                     self._set_mode(Px4Mode.READY, "landed")
         elif not self.on_ground:
             self.landed_since_s = None

@@ -153,6 +153,8 @@ def run_landing(
             if on_tick is not None:
                 on_tick(inputs, out, world)
             command = out.command
+            if out.landing_target is not None and not released:
+                autopilot.landing_target(out.landing_target.position_ned_m)  # PX4's frame: local NED
             if out.setpoint is not None and command is not Command.RELEASE:
                 yaw_rad = math.radians(out.setpoint.yaw_deg)
                 autopilot.velocity_setpoint(out.setpoint.velocity_ned_mps, yaw_rad)
@@ -168,6 +170,8 @@ def run_landing(
         elif command is Command.LAND and not landing_commanded:
             landing_commanded = True
             autopilot.land()
+        elif command is Command.DELEGATE and autopilot.mode is Px4Mode.OFFBOARD:
+            autopilot.request_mode(Px4Mode.PRECLAND, "precision land command")
         elif command is Command.HOLD and autopilot.mode is not Px4Mode.HOLD:
             autopilot.request_mode(Px4Mode.HOLD, "hold command")
         autopilot.step(dt)

@@ -22,7 +22,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from lander.config import MissionConfig
 from lander.frames import ned_to_geodetic, quaternion_from_rpy
-from lander.sim.autopilot import FakePx4, Px4Mode, Result
+from lander.sim.autopilot import AutopilotEvent, FakePx4, Px4Mode, Result
 from lander.sim.camera import CameraView
 
 log = structlog.get_logger("lander.sim.vehicle")
@@ -66,7 +66,11 @@ _PARAMS = {
     "COM_DISARM_LAND": "disarm_after_land_s",
     "COM_OF_LOSS_T": "offboard_loss_timeout_s",
     "MPC_XY_VEL_MAX": "max_speed_mps",
+    "PLD_BTOUT": "precland_target_timeout_s",
+    "PLD_HACC_RAD": "precland_acceptance_radius_m",
 }
+# PX4's precision-landing parameters the stand-in does not model, reported with PX4's defaults
+_FIXED_PARAMS = {"PLD_FAPPR_ALT": 0.1, "PLD_SRCH_ALT": 10.0, "PLD_SRCH_TOUT": 10.0, "PLD_MAX_SRCH": 3.0}
 # Messages that carry the (noisy) estimate: the estimate is sampled when one of them is due.
 _ESTIMATE_MESSAGES = frozenset(
     {
@@ -105,6 +109,7 @@ class WireStats:
     mode_announced: list[tuple[float, str]] = field(default_factory=list)  # first HEARTBEAT of each mode
     setpoint_times_s: list[float] = field(default_factory=list)
     mode_requests: list[tuple[float, str, str]] = field(default_factory=list)  # (time, mode, result)
+    landing_targets: list[tuple[float, int, int]] = field(default_factory=list)  # (time, frame, valid)
 
 
 class FakeVehicle(asyncio.DatagramProtocol):
@@ -205,6 +210,8 @@ class FakeVehicle(asyncio.DatagramProtocol):
             elif kind == "PARAM_REQUEST_LIST":
                 for name in self._params():
                     self._param_value(name)
+            elif kind == "LANDING_TARGET":
+                self._landing_target(msg)
             elif kind == "TIMESYNC" and msg.tc1 == 0:
                 self._mav.timesync_send(int(self.px4.time_s * 1e9), msg.ts1)
 
@@ -214,6 +221,16 @@ class FakeVehicle(asyncio.DatagramProtocol):
         yaw = None if msg.type_mask & _YAW_IGNORE else float(msg.yaw)
         self.px4.velocity_setpoint((float(msg.vx), float(msg.vy), float(msg.vz)), yaw)
         self.stats.setpoint_times_s.append(self.px4.time_s)
+
+    def _landing_target(self, msg: Any) -> None:
+        # as PX4 v1.17's receiver: a position only in MAV_FRAME_LOCAL_NED; angles would go to
+        # landing_target_estimator, which PX4 runs only with LTEST_EN (off by default): dropped
+        self.stats.landing_targets.append((self.px4.time_s, int(msg.frame), int(msg.position_valid)))
+        if msg.position_valid and msg.frame == mavlink.MAV_FRAME_LOCAL_NED:
+            self.px4.landing_target((float(msg.x), float(msg.y), float(msg.z)))
+        elif msg.position_valid:
+            note = f"landing target: coordinate frame {msg.frame} unsupported"
+            self.px4.events.append(AutopilotEvent(self.px4.time_s, note))
 
     def _mode_request(self, main: int, sub: int) -> Result:
         mode = Px4Mode.from_main_sub(main, sub)
@@ -266,7 +283,8 @@ class FakeVehicle(asyncio.DatagramProtocol):
 
     # ------------------------------------------------------------------ parameters
     def _params(self) -> dict[str, float]:
-        return {name: float(getattr(self.px4.cfg, field)) for name, field in _PARAMS.items()}
+        own = {name: float(getattr(self.px4.cfg, field)) for name, field in _PARAMS.items()}
+        return {**own, **_FIXED_PARAMS}
 
     def _param_value(self, raw_id: bytes | str) -> None:
         name = raw_id.decode() if isinstance(raw_id, bytes) else raw_id

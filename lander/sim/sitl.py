@@ -253,11 +253,13 @@ def fly(
     overrides: dict[str, object] | None = None,
     during: Callable[[SitlAutopilot, Path], None] | None = None,
     timeout_s: float = 400.0,
+    params: dict[str, float] | None = None,
 ) -> dict[str, object]:
     """One whole `lander fly` against a fresh boot: its JSON summary, with its exit code.
 
     ``overrides`` are dotted mission keys (``sim.ugv.speed_mps``); the connection url is the
-    boot's.  ``during(autopilot, lander_log)`` runs in a thread beside the flight (a pilot's
+    boot's; ``params`` are the autopilot's parameters at boot (ArduPilot's PLND_* take effect only
+    at boot).  ``during(autopilot, lander_log)`` runs in a thread beside the flight (a pilot's
     takeover, killing the autopilot).  The autopilot's log, lander's log and the flight's MCAP stay
     in ``out_dir``.
     """
@@ -268,7 +270,7 @@ def fly(
     import yaml
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    autopilot = SitlAutopilot(install, out_dir / "sitl")
+    autopilot = SitlAutopilot(install, out_dir / "sitl", params=params)
     autopilot.start()
     try:
         base = yaml.safe_load(mission_path.read_text())

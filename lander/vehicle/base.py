@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lander.frames import Attitude
-from lander.telemetry import Setpoint, Telemetry
+from lander.telemetry import LandingTarget, Setpoint, Telemetry
 
 
 class VehicleFailure(StrEnum):
@@ -67,6 +67,19 @@ class Vehicle(Protocol):
         ...
 
     async def close(self) -> None: ...
+
+    # delegate mode: the autopilot's own precision landing, fed with lander's target
+    async def check_precision_landing(self) -> dict[str, float]:
+        """Its precision-landing parameters; a VehicleError names each that must change."""
+        ...
+
+    async def start_precision_landing(self) -> None: ...
+    async def send_landing_target(self, target: LandingTarget) -> bool:
+        """Send one LANDING_TARGET; False (and nothing sent) once a pilot has taken over."""
+        ...
+
+    @property
+    def landing_targets_sent(self) -> int: ...
 
     def telemetry(self) -> Telemetry | None:
         """The latest complete snapshot, or None before one has arrived."""

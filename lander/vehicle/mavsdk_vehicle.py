@@ -22,6 +22,7 @@ from mavsdk.asyncio import ComponentType, Configuration, Mavsdk, MavsdkConnectio
 from mavsdk.asyncio.plugins.action import ActionAsync, ActionError
 from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync, MavlinkMessage
 from mavsdk.asyncio.plugins.offboard import OffboardAsync, OffboardError, VelocityNedYaw
+from mavsdk.asyncio.plugins.param import ParamAsync, ParamError
 from mavsdk.asyncio.plugins.telemetry import FlightMode as MavFlightMode
 from mavsdk.asyncio.plugins.telemetry import LandedState as MavLandedState
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
@@ -31,7 +32,7 @@ from lander.clock import Clock
 from lander.config import ConnectionConfig, ControllerConfig
 from lander.control.safety import bounded_setpoint
 from lander.frames import Attitude, attitude_at, geodetic_to_ned, rot_from_quaternion
-from lander.telemetry import FlightMode, LandedState, Setpoint, Telemetry
+from lander.telemetry import FlightMode, LandedState, LandingTarget, Setpoint, TargetFrame, Telemetry
 from lander.vehicle.base import VehicleError, VehicleFailure, VehicleTruth
 from lander.vehicle.link_guard import LinkGuard
 from lander.vehicle.profiles import PX4, AutopilotProfile, profile_for
@@ -101,6 +102,8 @@ class MavsdkVehicle:
         self._position_ok = False
         self._last_message_s: float | None = None
         self._offboard_active = False
+        self._delegating = False  # delegate mode: the autopilot's precision landing has it
+        self.landing_targets_sent = 0
         self._expected_modes: set[FlightMode] = set()
         self._released = False
         self.setpoints_sent = 0
@@ -326,6 +329,13 @@ class MavsdkVehicle:
             return
         self._mode = new
         log.info("flight mode", mode=new.value)
+        if self._delegating and self._armed and new not in self._expected_modes:
+            self._released = True
+            self._delegating = False
+            log.warning(
+                "precision landing left without our request: a pilot took over; commanding stops",
+                mode=new.value,
+            )
         if self._offboard_active and new is not FlightMode.OFFBOARD and new not in self._expected_modes:
             # A pilot or ground station took over: stop at once and for good.
             self._released = True
@@ -463,3 +473,110 @@ class MavsdkVehicle:
         self._leave_offboard(self.profile.after_stop | self.profile.after_land)
         # MAVSDK's kill is MAV_CMD_COMPONENT_ARM_DISARM with the force flag (21196)
         await self._call(VehicleFailure.COMMAND_FAILED, "forced disarm refused", self._action.kill())
+
+    # ------------------------------------------------------------------ delegate mode
+    async def check_precision_landing(self) -> dict[str, float]:
+        """The autopilot's precision-landing parameters (the profile's list); a
+        :class:`VehicleError` names each one that must differ for delegate mode to work."""
+        assert self._system is not None
+        params = ParamAsync(self._system)
+        values: dict[str, float] = {}
+        wrong: list[str] = []
+        for name, wanted in self.profile.precision_land_params:
+            value = await self._param(params, name)
+            if value is None:
+                wrong.append(f"{name} is not a parameter of this autopilot")
+                continue
+            values[name] = value
+            if wanted is not None and value != wanted:
+                wrong.append(f"{name} is {value:g}, needs {wanted:g}")
+        log.info("precision landing parameters", **values)
+        if wrong:
+            raise VehicleError(
+                VehicleFailure.NOT_READY,
+                "delegate mode: " + "; ".join(wrong) + " (docs/delegate.md lists what each means)",
+            )
+        return values
+
+    async def _param(self, params: ParamAsync, name: str) -> float | None:
+        for getter in (params.get_param_float, params.get_param_int):
+            try:
+                return float(await asyncio.wait_for(getter(name), 5.0))
+            except (ParamError, TimeoutError):
+                continue
+        return None
+
+    async def start_precision_landing(self) -> None:
+        """Hand the landing to the autopilot's precision landing: PX4's AUTO_PRECLAND (a custom
+        mode, MAV_CMD_DO_SET_MODE), ArduPilot's LAND (precision landing runs inside it)."""
+        assert self._action is not None and self._direct is not None
+        if self._released:
+            return
+        self._leave_offboard(self.profile.after_precision_land)
+        if self.profile.name == "ardupilot":
+            await self._call(VehicleFailure.COMMAND_FAILED, "land refused", self._action.land())
+        else:
+            fields = {
+                "target_system": self.system_id,
+                "target_component": 1,
+                "command": 176,  # MAV_CMD_DO_SET_MODE
+                "confirmation": 0,
+                "param1": 1.0,  # MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+                "param2": 4.0,  # PX4_CUSTOM_MAIN_MODE_AUTO
+                "param3": 9.0,  # PX4_CUSTOM_SUB_MODE_AUTO_PRECLAND
+                "param4": 0.0,
+                "param5": 0.0,
+                "param6": 0.0,
+                "param7": 0.0,
+            }
+            command = MavlinkMessage(message_name="COMMAND_LONG", fields_json=json.dumps(fields))
+            try:
+                ack = await asyncio.wait_for(self._direct.send_command(command), _COMMAND_TIMEOUT_S)
+            except Exception as exc:
+                raise VehicleError(VehicleFailure.COMMAND_FAILED, f"precision land refused: {exc}") from exc
+            result = json.loads(ack.fields_json).get("result") if ack.fields_json else None
+            if result != 0:
+                raise VehicleError(VehicleFailure.COMMAND_FAILED, f"precision land refused (result {result})")
+        self._delegating = True
+        log.info("precision landing handed to the autopilot", autopilot=self.profile.name)
+
+    async def send_landing_target(self, target: LandingTarget) -> bool:
+        """One LANDING_TARGET, in the frame the target asks for or the autopilot takes."""
+        assert self._direct is not None
+        if self._released:
+            return False
+        frame = target.frame or self.profile.target_frame
+        fields: dict[str, Any] = {
+            "time_usec": int(target.time_s * 1e6),  # lander's monotonic clock: PX4 maps it by TIMESYNC
+            "target_num": 0,
+            "frame": 1 if frame is TargetFrame.LOCAL_NED else 12,  # MAV_FRAME_LOCAL_NED, _BODY_FRD
+            "angle_x": target.angle_x_rad,
+            "angle_y": target.angle_y_rad,
+            "distance": target.distance_m,
+            "size_x": target.size_rad,
+            "size_y": target.size_rad,
+            "x": 0.0,
+            "y": 0.0,
+            "z": 0.0,
+            "q": [1.0, 0.0, 0.0, 0.0],
+            "type": 2,  # LANDING_TARGET_TYPE_VISION_FIDUCIAL
+            "position_valid": 0,
+        }
+        if frame is not TargetFrame.ANGLES:
+            xyz = target.position_ned_m if frame is TargetFrame.LOCAL_NED else target.offset_frd_m
+            fields.update(x=xyz[0], y=xyz[1], z=xyz[2], position_valid=1)
+        message = MavlinkMessage(
+            message_name="LANDING_TARGET",
+            system_id=0,
+            component_id=0,
+            target_system_id=self.system_id,
+            target_component_id=1,
+            fields_json=json.dumps(fields),
+        )
+        try:
+            await self._direct.send_message(message)
+        except Exception as exc:  # a refused message is not a lost flight: the autopilot times it out
+            log.warning("landing target not sent", error=str(exc) or type(exc).__name__)
+            return False
+        self.landing_targets_sent += 1
+        return True

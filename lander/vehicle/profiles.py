@@ -13,7 +13,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from lander.telemetry import FlightMode
+from lander.telemetry import FlightMode, TargetFrame
 
 # MAVLink message ids (common dialect)
 SYS_STATUS = 1
@@ -81,6 +81,11 @@ class AutopilotProfile:
     after_stop: frozenset[FlightMode]
     after_land: frozenset[FlightMode]
     after_hold: frozenset[FlightMode]
+    # delegate mode: the LANDING_TARGET form the autopilot takes, the modes its precision landing
+    # shows, and its parameters: each with the values it must have (None: any, reported)
+    target_frame: TargetFrame = TargetFrame.LOCAL_NED
+    after_precision_land: frozenset[FlightMode] = frozenset()
+    precision_land_params: tuple[tuple[str, float | None], ...] = ()
 
 
 PX4 = AutopilotProfile(
@@ -93,6 +98,18 @@ PX4 = AutopilotProfile(
     after_stop=frozenset({FlightMode.HOLD}),
     after_land=frozenset({FlightMode.LAND, FlightMode.HOLD}),
     after_hold=frozenset({FlightMode.HOLD}),
+    # v1.17's MAVLink receiver takes a LANDING_TARGET position only in MAV_FRAME_LOCAL_NED (as the
+    # target pose, no estimator); angles go to landing_target_estimator, which runs only with LTEST_EN
+    target_frame=TargetFrame.LOCAL_NED,
+    after_precision_land=frozenset({FlightMode.OTHER, FlightMode.LAND}),  # AUTO_PRECLAND: MAVSDK's UNKNOWN
+    precision_land_params=(
+        ("PLD_BTOUT", None),
+        ("PLD_HACC_RAD", None),
+        ("PLD_FAPPR_ALT", None),
+        ("PLD_SRCH_ALT", None),
+        ("PLD_SRCH_TOUT", None),
+        ("PLD_MAX_SRCH", None),
+    ),
 )
 
 # MAVSDK reports ArduCopter's GUIDED as offboard, BRAKE and LOITER as OTHER.
@@ -106,6 +123,18 @@ ARDUPILOT = AutopilotProfile(
     after_stop=frozenset({FlightMode.HOLD, FlightMode.OTHER}),
     after_land=frozenset({FlightMode.LAND, FlightMode.OTHER}),
     after_hold=frozenset({FlightMode.HOLD, FlightMode.OTHER}),
+    # AC_PrecLand's companion backend takes a position only in MAV_FRAME_BODY_FRD, else angles
+    target_frame=TargetFrame.BODY_FRD,
+    after_precision_land=frozenset({FlightMode.LAND}),
+    precision_land_params=(
+        ("PLND_ENABLED", 1.0),
+        ("PLND_TYPE", 1.0),  # companion computer
+        ("PLND_EST_TYPE", None),
+        ("PLND_STRICT", None),
+        ("PLND_TIMEOUT", None),
+        ("PLND_XY_DIST_MAX", None),
+        ("PLND_OPTIONS", None),
+    ),
 )
 
 

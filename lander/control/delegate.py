@@ -1,0 +1,55 @@
+"""Delegate mode's one decision: the LANDING_TARGET that tells the autopilot where the pad is.
+
+The pad comes from the same estimate the offboard controller flies to (the filter's position now,
+not the raw fix: it has the latency taken out and the noise filtered), in every form an autopilot
+may want; the vehicle adapter puts the one its autopilot takes on the wire.  Pure: no I/O, no clock.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lander.estimation.target import TargetEstimate
+from lander.frames import Attitude, rot_from_rpy
+from lander.telemetry import LandingTarget, TargetFrame
+
+Vec = NDArray[np.float64]
+
+
+def landing_target(
+    time_s: float,
+    estimate: TargetEstimate,
+    nav_ned_m: Vec,
+    autopilot_ned_m: Vec,
+    attitude: Attitude,
+    pad_radius_m: float,
+    frame: TargetFrame | None,
+) -> LandingTarget | None:
+    """The pad as a landing target; None when any of it would not be finite (never send NaN).
+
+    ``nav_ned_m`` is the dead-reckoned position the estimate lives in, ``autopilot_ned_m`` the
+    autopilot's own: the offset between pad and vehicle is carried over into the autopilot's frame.
+    """
+    offset_ned = np.asarray(estimate.position_ned_m, np.float64) - nav_ned_m
+    position_ned = autopilot_ned_m + offset_ned
+    angles = (attitude.roll_rad, attitude.pitch_rad, attitude.yaw_rad)
+    if not all(math.isfinite(a) for a in angles):
+        return None
+    frd = rot_from_rpy(*angles).T @ offset_ned  # body-to-NED, transposed: NED to body
+    distance_m = float(np.linalg.norm(offset_ned))
+    if not (np.all(np.isfinite(position_ned)) and np.all(np.isfinite(frd))) or distance_m <= 1e-3:
+        return None
+    down = max(float(frd[2]), 1e-3)  # below the vehicle; angles are off the body's down axis
+    return LandingTarget(
+        time_s=time_s,
+        position_ned_m=(float(position_ned[0]), float(position_ned[1]), float(position_ned[2])),
+        offset_frd_m=(float(frd[0]), float(frd[1]), float(frd[2])),
+        angle_x_rad=math.atan2(float(frd[1]), down),
+        angle_y_rad=math.atan2(-float(frd[0]), down),
+        distance_m=distance_m,
+        size_rad=2.0 * math.atan2(pad_radius_m, distance_m),
+        frame=frame,
+    )

@@ -1,0 +1,173 @@
+"""Delegate mode: the autopilot's precision landing flies the descent, fed with lander's target.
+
+Against the built-in fake PX4 (a stand-in for PX4's precision landing, docs/delegate.md) through
+the real MAVSDK library, and in the lockstep simulator.  What the real autopilots do with the
+messages is measured by `make sitl-test` and docs/results.md, not here.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from lander.config import MissionConfig, load_mission
+from lander.control.delegate import landing_target
+from lander.estimation.target import TargetEstimate
+from lander.frames import Attitude
+from lander.fsm import Phase
+from lander.record.mcap_recorder import McapRecorder
+from lander.record.reader import read_log
+from lander.record.replay import replay
+from lander.sim.harness import BuiltInAutopilot
+from lander.sim.lockstep import run_landing
+from lander.summary import FlightSummary
+from lander.telemetry import TargetFrame
+from lander.wiring import build_flight
+
+MISSIONS = Path(__file__).resolve().parents[1] / "missions"
+
+
+def _delegate(name: str = "sim-stationary.yaml", **sim_faults: Any) -> MissionConfig:
+    m = load_mission(MISSIONS / name)
+    assert m.sim is not None
+    controller = m.controller.model_copy(update={"mode": "delegate"})
+    sim = m.sim.model_copy(update={"faults": m.sim.faults.model_copy(update=sim_faults)})
+    return m.model_copy(update={"controller": controller, "sim": sim})
+
+
+def _estimate(position_ned_m: tuple[float, float, float]) -> TargetEstimate:
+    return TargetEstimate(np.array(position_ned_m), np.zeros(3), 0.02, 0.1, 0.0, None)
+
+
+def test_the_target_in_every_frame_an_autopilot_takes() -> None:
+    # the vehicle at 5 m, heading east; the pad 1 m north and 0.5 m east of it on the ground
+    nav = np.array([10.0, 20.0, -5.0])
+    autopilot = nav + np.array([0.3, -0.2, 0.1])  # the autopilot's own frame is offset from ours
+    att = Attitude(0.0, 0.0, math.radians(90.0))
+    t = landing_target(7.0, _estimate((11.0, 20.5, 0.0)), nav, autopilot, att, 0.2, None)
+    assert t is not None and t.frame is None
+    assert t.position_ned_m == pytest.approx((11.3, 20.3, 0.1))  # the same offset, in its frame
+    # heading east: north is to the vehicle's left, east ahead
+    assert t.offset_frd_m == pytest.approx((0.5, -1.0, 5.0))
+    assert t.distance_m == pytest.approx(math.sqrt(0.25 + 1.0 + 25.0))
+    assert t.angle_x_rad == pytest.approx(math.atan2(-1.0, 5.0))  # left of the optical axis
+    assert t.angle_y_rad == pytest.approx(math.atan2(-0.5, 5.0))  # ahead: negative, as ArduPilot reads it
+    # ArduPilot's own conversion of the angles gives the body direction back
+    los = np.array([-math.tan(t.angle_y_rad), math.tan(t.angle_x_rad), 1.0])
+    assert los / np.linalg.norm(los) == pytest.approx(np.array(t.offset_frd_m) / t.distance_m)
+    assert t.size_rad == pytest.approx(2 * math.atan2(0.2, t.distance_m))
+    # never NaN on the wire: an attitude it does not know gives no message
+    nan = Attitude(math.nan, 0.0, 0.0)
+    assert landing_target(7.0, _estimate((11.0, 20.5, 0.0)), nav, autopilot, nan, 0.2, None) is None
+    framed = landing_target(7.0, _estimate((11.0, 20.5, 0.0)), nav, autopilot, att, 0.2, TargetFrame.ANGLES)
+    assert framed is not None and framed.frame is TargetFrame.ANGLES
+
+
+def test_lockstep_hands_over_when_centred_and_the_autopilot_lands() -> None:
+    result = run_landing(_delegate(), seed=1)
+    phases = [t.target for t in result.transitions]
+    assert phases.index(Phase.TRACK) < phases.index(Phase.DELEGATED) < phases.index(Phase.DONE)
+    assert Phase.DESCEND not in phases and Phase.COMMIT not in phases  # lander never flew the descent
+    hand_over = next(t for t in result.transitions if t.target is Phase.DELEGATED)
+    assert "precision landing" in hand_over.reason
+    modes = [mode for _, mode, _ in result.autopilot_modes]
+    assert "PRECLAND" in modes
+    assert result.outcome == "landed"
+    assert result.touchdown_error_m is not None and result.touchdown_error_m <= 0.25  # the stand-in's radius
+
+
+def test_lockstep_pilot_takeover_while_delegated_stops_the_targets() -> None:
+    sent: list[tuple[float, Phase]] = []
+
+    def watch(inputs: Any, out: Any, world: Any) -> None:
+        if out.landing_target is not None:
+            sent.append((inputs.time_s, out.phase))
+
+    mission = _delegate(pilot_takeover_at_s=12.0)
+    result = run_landing(mission, seed=1, on_tick=watch)
+    phases = [t.target for t in result.transitions]
+    assert Phase.DELEGATED in phases and phases[-1] is Phase.RELEASED
+    released_s = result.transitions[-1].time_s
+    assert sent and all(t < released_s for t, _ in sent)  # not one message after the pilot has it
+    assert all(phase is Phase.DELEGATED for _, phase in sent)  # and none before the hand-over
+
+
+async def _fly(mission: MissionConfig, path: Path | None = None) -> tuple[FlightSummary, Any]:
+    recorder = McapRecorder.open(path, mission) if path is not None else None
+    if recorder is not None:
+        recorder.start()
+    flight = build_flight(mission, recorder=recorder, record_path=str(path) if path else None)
+    try:
+        summary = await asyncio.wait_for(flight.run(), 150.0)
+    finally:
+        if recorder is not None:
+            await recorder.close()
+    return summary, flight
+
+
+def test_a_delegated_landing_over_mavlink_sends_targets_at_the_camera_rate_and_replays(
+    tmp_path: Path,
+) -> None:
+    mission = _delegate()
+    path = tmp_path / "delegate.mcap"
+    summary, flight = asyncio.run(_fly(mission, path))
+    # the stand-in lands within PX4's 0.2 m acceptance radius of the target, as PX4 SITL did: on
+    # the pad's edge or beside it (how close is measured on the real autopilots, docs/results.md)
+    assert summary.outcome in ("landed", "missed"), summary.lines()
+    assert [t["to"] for t in summary.transitions][-2:] == ["delegated", "done"]
+    assert summary.touchdown_error_m is not None and summary.touchdown_error_m < 0.4
+    assert summary.setpoints_sent > 0 and summary.landing_targets_sent > 30
+    assert isinstance(flight.sim, BuiltInAutopilot)
+    fake = flight.sim.fake
+    # PX4's precision land was asked for, as PX4 wants it (DO_SET_MODE AUTO / PRECLAND)
+    assert any(mode == "PRECLAND" and result == "ACCEPTED" for _, mode, result in fake.stats.mode_requests)
+    # every target in MAV_FRAME_LOCAL_NED with its position valid: the one form PX4 takes
+    targets = fake.stats.landing_targets
+    assert len(targets) == summary.landing_targets_sent
+    assert {(frame, valid) for _, frame, valid in targets} == {(1, 1)}
+    # lander sends no setpoint after the hand-over; MAVSDK's offboard plugin repeats the last one
+    # until the heartbeat shows the new mode (PX4 ignores them outside offboard), then nothing
+    announced_s = next(t for t, mode in fake.stats.mode_announced if mode == "PRECLAND")
+    late = [t for t in fake.stats.setpoint_times_s if t > announced_s + 1.5]
+    assert not late, (announced_s, late)
+    # at the camera's rate while the pad is in view: one per accepted fix, never faster
+    times = np.array([t for t, _, _ in targets])
+    rate_hz = (len(times) - 1) / (times[-1] - times[0])
+    assert 10.0 <= rate_hz <= mission.camera.frame_rate_hz * 1.1
+    # and the log replays to the same messages, tick by tick
+    log = read_log(path)
+    recorded = [k["landing_target"] for k in log.ticks if k.get("landing_target")]
+    assert len(recorded) == summary.landing_targets_sent
+    stamps = [r["time_s"] for r in recorded]
+    assert stamps == sorted(stamps)  # stamped with the tick's own time, in order
+    report = replay(log)
+    assert report.verdict(0.0) == "exact", report.as_json()
+
+
+def test_link_loss_while_delegated_is_a_lost_link(tmp_path: Path) -> None:
+    mission = _delegate()
+
+    async def go() -> FlightSummary:
+        flight = build_flight(mission)
+
+        async def cut_when_delegated() -> None:
+            while flight.pipeline is None or flight.pipeline.fsm.phase is not Phase.DELEGATED:  # noqa: ASYNC110
+                await asyncio.sleep(0.02)  # polled: the phase is the pipeline's, no event tells it
+            assert isinstance(flight.sim, BuiltInAutopilot)
+            with flight.sim.fake.lock:
+                flight.sim.fake.px4.inject_link_drop(30.0)
+
+        cutter = asyncio.create_task(cut_when_delegated())
+        try:
+            return await asyncio.wait_for(flight.run(), 150.0)
+        finally:
+            cutter.cancel()
+
+    summary = asyncio.run(go())
+    assert summary.outcome == "link_lost", summary.lines()
+    assert "the autopilot's own failsafe has the vehicle" in "\n".join(summary.lines())
