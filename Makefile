@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-dev
 MISSION ?= missions/sim-moving-1ms.yaml
 
-.PHONY: fly test sitl-test sitl-table lint typecheck bench campaign clean install
+.PHONY: fly test sitl-test sitl-table head-to-head lint typecheck bench campaign clean install
 
 $(BIN)/python:
 	@echo "make: creating $(VENV) (first run only)"
@@ -39,6 +39,12 @@ sitl-test: $(STAMP)
 # The sim-to-SITL table of docs/results.md: 10 flights per scenario and autopilot (about an hour).
 sitl-table: $(STAMP)
 	$(BIN)/python bench/sitl_table.py --flights 10
+
+# Offboard against delegate mode on both SITLs (docs/delegate.md): 10 flights of each of 20
+# configurations, fresh boot each, real time (about 3 hours; resumable, FLIGHTS=3 for a first look).
+FLIGHTS ?= 10
+head-to-head: $(STAMP)
+	$(BIN)/python bench/head_to_head.py --flights $(FLIGHTS)
 
 lint: $(STAMP)
 	$(BIN)/ruff check lander tests bench

@@ -401,10 +401,20 @@ class DelegateConfig(_Model):
         description="how LANDING_TARGET carries the pad: auto picks what the autopilot takes (PX4 "
         "v1.17: local_ned; ArduPilot: body_frd); angles is the irlock form",
     )
+    source: Literal["estimate", "fix"] = Field(
+        "estimate",
+        description="what the target carries: the filter's estimate of the pad now (latency taken out, "
+        "noise filtered), or each raw fix placed where the vehicle was at capture",
+    )
+    hand_over_radius_m: PositiveFloat = Field(
+        0.25,
+        description="hand over once the pad is this close horizontally on a fresh fix, m: lander "
+        "centres first, so the autopilot's approach has little left to do",
+    )
     hand_over_height_m: PositiveFloat | None = Field(
         None,
-        description="hand over to the autopilot once aligned at or below this height over the pad, m "
-        "(null: as soon as the pad is inside the descent cone)",
+        description="descend in offboard first and hand over at or below this height over the pad, m "
+        "(null: hand over at the search altitude)",
     )
 
 

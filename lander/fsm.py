@@ -255,11 +255,16 @@ class Guards:
             out.append((Event.MISS_PREDICTED, "below the commit height but would miss the pad"))
         if fresh:
             out.append((Event.PAD_TRACKED, "pad detected"))
-            low_enough = c.delegate.hand_over_height_m is None or (
-                obs.height_m is not None and obs.height_m <= c.delegate.hand_over_height_m
-            )
-            if aligned and c.mode == "delegate" and low_enough:
-                out.append((Event.HAND_OVER, "over the pad: the autopilot's precision landing takes it"))
+            if c.mode == "delegate":
+                d = c.delegate
+                low_enough = d.hand_over_height_m is None or (
+                    obs.height_m is not None and obs.height_m <= d.hand_over_height_m
+                )
+                centred = obs.error_now_m is not None and obs.error_now_m <= d.hand_over_radius_m
+                if centred and low_enough:
+                    out.append((Event.HAND_OVER, "over the pad: the autopilot's precision landing takes it"))
+                elif aligned and not low_enough:
+                    out.append((Event.ALIGNED, "inside the descent cone"))  # down to the hand-over height
             elif aligned:
                 out.append((Event.ALIGNED, "inside the descent cone"))
             if misaligned:

@@ -100,6 +100,7 @@ class LandingPipeline:
         self.climb_target_d_m: float | None = None
         self.yaw_sp_deg: float | None = None
         self.last_fix_capture_s: float | None = None
+        self.last_fix_ned_m: Vec | None = None  # the last accepted fix, placed in the dead-reckoned frame
         self.first_detection_s: float | None = None
         self.seen_offboard = False
         self.search: SearchFollower | None = None  # the pattern, from entering SEARCH
@@ -169,7 +170,10 @@ class LandingPipeline:
         if command is Command.DELEGATE and update is not None and update.accepted and est is not None:
             # one message per accepted fix (the camera's rate), so the autopilot's own timeout
             # sees a lost pad as lost
-            target = landing_target(t, est, nav, pos, tel.attitude, self.pad_radius_m, self.target_frame)
+            pad_ned = est.position_ned_m
+            if self.mission.controller.delegate.source == "fix" and self.last_fix_ned_m is not None:
+                pad_ned = self.last_fix_ned_m
+            target = landing_target(t, pad_ned, nav, pos, tel.attitude, self.pad_radius_m, self.target_frame)
         record = TickRecord(
             t,
             self.fsm.phase,
@@ -205,6 +209,7 @@ class LandingPipeline:
         )
         if result.accepted:
             self.last_fix_capture_s = fix.capture_time_s
+            self.last_fix_ned_m = pad_ned
             if self.first_detection_s is None:
                 self.first_detection_s = fix.capture_time_s
         return result

@@ -1,8 +1,9 @@
 """Delegate mode's one decision: the LANDING_TARGET that tells the autopilot where the pad is.
 
-The pad comes from the same estimate the offboard controller flies to (the filter's position now,
-not the raw fix: it has the latency taken out and the noise filtered), in every form an autopilot
-may want; the vehicle adapter puts the one its autopilot takes on the wire.  Pure: no I/O, no clock.
+The pad comes from the same estimate the offboard controller flies to (the filter's position now:
+latency taken out, noise filtered) or, with ``controller.delegate.source: fix``, from each raw fix;
+in every form an autopilot may want.  The vehicle adapter puts the one its autopilot takes on the
+wire.  Pure: no I/O, no clock.
 """
 
 from __future__ import annotations
@@ -12,7 +13,6 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from lander.estimation.target import TargetEstimate
 from lander.frames import Attitude, rot_from_rpy
 from lander.telemetry import LandingTarget, TargetFrame
 
@@ -21,7 +21,7 @@ Vec = NDArray[np.float64]
 
 def landing_target(
     time_s: float,
-    estimate: TargetEstimate,
+    pad_ned_m: Vec,
     nav_ned_m: Vec,
     autopilot_ned_m: Vec,
     attitude: Attitude,
@@ -30,10 +30,11 @@ def landing_target(
 ) -> LandingTarget | None:
     """The pad as a landing target; None when any of it would not be finite (never send NaN).
 
-    ``nav_ned_m`` is the dead-reckoned position the estimate lives in, ``autopilot_ned_m`` the
-    autopilot's own: the offset between pad and vehicle is carried over into the autopilot's frame.
+    ``pad_ned_m`` (the estimate, or a fix) and ``nav_ned_m`` are in the dead-reckoned frame the
+    estimate lives in, ``autopilot_ned_m`` is the autopilot's own position: the offset between pad
+    and vehicle is carried over into the autopilot's frame.
     """
-    offset_ned = np.asarray(estimate.position_ned_m, np.float64) - nav_ned_m
+    offset_ned = np.asarray(pad_ned_m, np.float64) - nav_ned_m
     position_ned = autopilot_ned_m + offset_ned
     angles = (attitude.roll_rad, attitude.pitch_rad, attitude.yaw_rad)
     if not all(math.isfinite(a) for a in angles):

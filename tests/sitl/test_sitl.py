@@ -121,3 +121,48 @@ def test_ardupilot_lands_on_a_robot_driving_at_one_metre_per_second(
     summary = fly(ardupilot, ARDUPILOT_MISSION, tmp_path, {"sim.ugv.speed_mps": 1.0})
     _landed_on_the_pad(summary, tmp_path)
     assert summary["transitions"][-1]["to"] == "done"  # disarmed on the ground, not left armed
+
+
+DELEGATE = {**STATIONARY, "controller.mode": "delegate"}
+
+
+def _delegated(summary: dict[str, Any], out_dir: Path) -> str:
+    """The flight went through delegate mode to the autopilot's own landing and disarm."""
+    why = _describe(summary, out_dir)
+    phases = [t["to"] for t in summary["transitions"]]
+    assert phases[-2:] == ["delegated", "done"], why
+    assert "descend" not in phases and "commit" not in phases, why  # the autopilot flew the descent
+    assert int(summary["landing_targets_sent"]) > 50, why
+    assert summary["touchdown_error_m"] is not None, "no truth: the landing was not judged\n" + why
+    return why
+
+
+def test_ardupilot_precision_landing_fed_by_lander_lands_on_a_stationary_pad(
+    ardupilot: SitlInstall, tmp_path: Path
+) -> None:
+    summary = fly(
+        ardupilot, ARDUPILOT_MISSION, tmp_path, DELEGATE, params={"PLND_ENABLED": 1, "PLND_TYPE": 1}
+    )
+    _delegated(summary, tmp_path)
+    _landed_on_the_pad(summary, tmp_path)
+    assert "Frame not supported" not in (tmp_path / "sitl" / "autopilot.log").read_text(errors="replace")
+
+
+def test_ardupilot_refuses_delegate_mode_without_precision_landing(
+    ardupilot: SitlInstall, tmp_path: Path
+) -> None:
+    summary = fly(ardupilot, ARDUPILOT_MISSION, tmp_path, DELEGATE)  # stock: PLND_ENABLED 0
+    assert summary["outcome"] == "vehicle_error" and summary["exit_code"] == 3, _describe(summary, tmp_path)
+    assert "PLND_ENABLED is 0, needs 1" in str(summary["message"])
+    assert not summary["transitions"]  # refused on the ground, before arming
+
+
+def test_px4_precision_landing_takes_lander_targets_and_lands(px4: SitlInstall, tmp_path: Path) -> None:
+    summary = fly(px4, PX4_MISSION, tmp_path, DELEGATE)
+    why = _delegated(summary, tmp_path)
+    log = (tmp_path / "sitl" / "autopilot.log").read_text(errors="replace")
+    assert "Precland: switching to descend" in log, why  # PX4 took the targets: it descended over them
+    assert "unsupported" not in log, why  # in the one frame v1.17 takes
+    # PX4's precision landing is far less precise than lander's descent on this SITL (0.17-0.58 m
+    # over 6 flights, docs/results.md): this bounds what it lands by, not where lander would
+    assert float(summary["touchdown_error_m"]) <= 1.0, why
