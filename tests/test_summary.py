@@ -177,3 +177,18 @@ def test_the_troubleshooting_table_quotes_messages_lander_really_prints() -> Non
             assert words in source, f"docs/field.md quotes {message!r}; lander prints no {words!r}"
             checked += 1
     assert checked >= 12
+
+
+def test_output_cut_short_by_a_pipe_is_no_traceback() -> None:
+    import subprocess
+    import sys
+
+    # the schema (70 kB) is more than a pipe holds, and `true` reads none of it: the write fails
+    proc = subprocess.run(
+        f"{sys.executable} -m lander config schema | true",
+        shell=True,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert "Traceback" not in proc.stderr and "BrokenPipe" not in proc.stderr, proc.stderr
