@@ -39,6 +39,17 @@ def _delegate(name: str = "sim-stationary.yaml", **sim_faults: Any) -> MissionCo
     return m.model_copy(update={"controller": controller, "sim": sim})
 
 
+def _short(mission: MissionConfig) -> MissionConfig:
+    """The same delegated landing, shorter in real time: airborne at 3 m, the pad 1 m off."""
+    assert mission.sim is not None
+    uav = mission.sim.uav.model_copy(update={"start_ned_m": (0.0, 0.0, -3.0)})
+    ugv = mission.sim.ugv.model_copy(update={"start_ned_m": (1.0, 0.5)})
+    sim = mission.sim.model_copy(update={"uav": uav, "ugv": ugv})
+    fsm = mission.fsm.model_copy(update={"search_altitude_m": 3.0})
+    connection = mission.connection.model_copy(update={"link_grace_s": 1.0})
+    return mission.model_copy(update={"sim": sim, "fsm": fsm, "connection": connection})
+
+
 def _estimate(position_ned_m: tuple[float, float, float]) -> np.ndarray:
     return np.array(position_ned_m)
 
@@ -152,7 +163,7 @@ def test_a_delegated_landing_over_mavlink_sends_targets_at_the_camera_rate_and_r
 
 
 def test_link_loss_while_delegated_is_a_lost_link(tmp_path: Path) -> None:
-    mission = _delegate()
+    mission = _short(_delegate())
 
     async def go() -> FlightSummary:
         flight = build_flight(mission)
@@ -173,3 +184,34 @@ def test_link_loss_while_delegated_is_a_lost_link(tmp_path: Path) -> None:
     summary = asyncio.run(go())
     assert summary.outcome == "link_lost", summary.lines()
     assert "the autopilot's own failsafe has the vehicle" in "\n".join(summary.lines())
+
+
+def test_a_pilot_taking_over_a_delegated_landing_over_mavlink_ends_every_message() -> None:
+    mission = _short(_delegate())
+
+    async def go() -> tuple[FlightSummary, Any]:
+        flight = build_flight(mission)
+
+        async def take_over_when_delegated() -> None:
+            while flight.pipeline is None or flight.pipeline.fsm.phase is not Phase.DELEGATED:  # noqa: ASYNC110
+                await asyncio.sleep(0.02)  # polled: the phase is the pipeline's, no event tells it
+            await asyncio.sleep(0.5)  # a few targets first
+            assert isinstance(flight.sim, BuiltInAutopilot)
+            with flight.sim.fake.lock:
+                flight.sim.fake.px4.inject_pilot_takeover()
+
+        pilot = asyncio.create_task(take_over_when_delegated())
+        try:
+            return await asyncio.wait_for(flight.run(), 150.0), flight
+        finally:
+            pilot.cancel()
+
+    summary, flight = asyncio.run(go())
+    assert summary.outcome == "released" and summary.exit_code == 5, summary.lines()
+    fake = flight.sim.fake
+    announced_s = next(t for t, mode in fake.stats.mode_announced if mode == "POSCTL")
+    targets_s = [t for t, _, _ in fake.stats.landing_targets]
+    assert targets_s and min(targets_s) < announced_s  # it was feeding the precision landing
+    # after the heartbeat that showed the pilot's mode, at most one camera period more, then none
+    assert not [t for t in targets_s if t > announced_s + 1.0 / mission.camera.frame_rate_hz + 0.05]
+    assert not [t for t in fake.stats.setpoint_times_s if t > announced_s + 0.1]  # nor setpoints
