@@ -8,7 +8,8 @@ Every flight is a whole `lander fly` against a fresh boot (``lander.sim.sitl.fly
 virtual robot, camera, perception and estimator; only ``controller.mode`` differs.  Flights are
 flown round-robin (flight 0 of every configuration, then flight 1, ...), so a run stopped early
 leaves a balanced table, and a re-run skips what OUT/flights.jsonl already holds.  Real time:
-about 40-60 s a flight, so 10 flights of 20 configurations take about 3 hours.
+about 1.5-2 minutes a flight with the boot, so 10 flights of 20 configurations take about 6 hours
+(two runs with --only px4 and --only ardupilot side by side take about half that).
 """
 
 from __future__ import annotations
@@ -37,6 +38,9 @@ SCENARIOS: list[tuple[str, dict[str, object]]] = [
     ("circle 1 m/s r4", {"sim.ugv.path": "circle", "sim.ugv.speed_mps": 1.0}),
 ]
 MODES = ("offboard", "delegate")
+# every flight: a landing that has not happened in 90 s will not (offboard lands in under 30 s);
+# PX4's precision landing following a moving target never descends, and 180 s each cost hours
+COMMON: dict[str, object] = {"fsm.mission_timeout_s": 90.0}
 
 
 def _configs(only: str, scenario: str) -> list[tuple[str, str, str, dict[str, object]]]:
@@ -108,7 +112,7 @@ def main() -> int:
                 install,
                 MISSIONS[autopilot],
                 out_dir,
-                {**overrides, "controller.mode": mode},
+                {**COMMON, **overrides, "controller.mode": mode},
                 params=BOOT_PARAMS[autopilot],
             )
             record = {"autopilot": autopilot, "scenario": name, "mode": mode, "flight": i, **summary}
