@@ -29,7 +29,7 @@ MISSIONS = {
     "ardupilot": ROOT / "missions/ardupilot-sitl-virtual-camera.yaml",
 }
 # ArduPilot's precision landing is configured at boot (AC_PrecLand picks its backend then)
-BOOT_PARAMS = {"px4": {}, "ardupilot": {"PLND_ENABLED": 1, "PLND_TYPE": 1}}
+BOOT_PARAMS: dict[str, dict[str, float]] = {"px4": {}, "ardupilot": {"PLND_ENABLED": 1, "PLND_TYPE": 1}}
 SCENARIOS: list[tuple[str, dict[str, object]]] = [
     ("stationary", {"sim.ugv.path": "stationary", "sim.ugv.start_ned_m": [2.0, 1.0]}),
     ("straight 0.5 m/s", {"sim.ugv.speed_mps": 0.5}),
@@ -43,15 +43,24 @@ MODES = ("offboard", "delegate")
 COMMON: dict[str, object] = {"fsm.mission_timeout_s": 90.0}
 
 
-def _configs(only: str, scenario: str) -> list[tuple[str, str, str, dict[str, object]]]:
+Config = tuple[str, str, str, dict[str, object]]  # autopilot, scenario, mode, mission overrides
+
+
+def _configs(only: str, scenario: str, modes: tuple[str, ...]) -> list[Config]:
     return [
         (autopilot, name, mode, overrides)
         for autopilot in MISSIONS
         if not only or autopilot == only
         for name, overrides in SCENARIOS
         if scenario in name
-        for mode in MODES
+        for mode in modes
     ]
+
+
+def _order(label: tuple[str, str, str]) -> tuple[int, int, str]:
+    autopilot, name, mode = label
+    scenario = next((i for i, (n, _) in enumerate(SCENARIOS) if n == name), len(SCENARIOS))
+    return (list(MISSIONS).index(autopilot), scenario, mode)
 
 
 def _autopilot_searches(out_dir: Path) -> int:
@@ -90,15 +99,25 @@ def main() -> int:
     ap.add_argument("--out", type=Path, default=ROOT / "runs/head-to-head")
     ap.add_argument("--only", default="", help="fly one autopilot alone: px4 or ardupilot")
     ap.add_argument("--scenario", default="", help="fly only the scenarios whose name contains this")
+    ap.add_argument("--mode", choices=MODES, help="fly one mode alone")
+    ap.add_argument(
+        "--plnd-options",
+        type=int,
+        help="ArduPilot's PLND_OPTIONS at boot (1: a moving landing target); its flights are their own "
+        "mode in the table, `delegate, PLND_OPTIONS N`",
+    )
     ap.add_argument("--table", action="store_true", help="print the table of what is there, fly nothing")
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     store = args.out / "flights.jsonl"
     done = [json.loads(ln) for ln in store.read_text().splitlines() if ln.strip()] if store.exists() else []
-    configs = _configs(args.only, args.scenario)
+    modes = (args.mode,) if args.mode else MODES
+    configs = _configs(args.only, args.scenario, modes)
+    variant = "" if args.plnd_options is None else f", PLND_OPTIONS {args.plnd_options}"
     have = {(d["autopilot"], d["scenario"], d["mode"], d["flight"]) for d in done}
     for i in range(0 if args.table else args.flights):
-        for autopilot, name, mode, overrides in configs:
+        for autopilot, name, base_mode, overrides in configs:
+            mode = base_mode + (variant if base_mode == "delegate" else "")
             if (autopilot, name, mode, i) in have:
                 continue
             try:
@@ -108,15 +127,18 @@ def main() -> int:
                 return 2
             out_dir = args.out / autopilot / name.replace(" ", "_").replace("/", "") / mode / f"{i:02d}"
             shutil.rmtree(out_dir, ignore_errors=True)
+            params: dict[str, float] = dict(BOOT_PARAMS[autopilot])
+            if args.plnd_options is not None and autopilot == "ardupilot":
+                params["PLND_OPTIONS"] = args.plnd_options
             summary = fly(
                 install,
                 MISSIONS[autopilot],
                 out_dir,
-                {**COMMON, **overrides, "controller.mode": mode},
-                params=BOOT_PARAMS[autopilot],
+                {**COMMON, **overrides, "controller.mode": base_mode},
+                params=params,
             )
             record = {"autopilot": autopilot, "scenario": name, "mode": mode, "flight": i, **summary}
-            record["autopilot_searches"] = _autopilot_searches(out_dir) if mode == "delegate" else 0
+            record["autopilot_searches"] = _autopilot_searches(out_dir) if base_mode == "delegate" else 0
             record.pop("transitions", None)
             with store.open("a") as f:
                 f.write(json.dumps(record) + "\n")
@@ -131,10 +153,12 @@ def main() -> int:
         "| retries (lander's + the autopilot's searches), mean | outcomes |"
     )
     print("|---|---|---|---|---|---|")
-    for autopilot, name, mode, _ in configs:
+    labels = sorted({(d["autopilot"], d["scenario"], d["mode"]) for d in done}, key=_order)
+    for autopilot, name, mode in labels:
+        if (autopilot, name, mode.split(",")[0]) not in {(a, n, m) for a, n, m, _ in configs}:
+            continue
         runs = [d for d in done if (d["autopilot"], d["scenario"], d["mode"]) == (autopilot, name, mode)]
-        if runs:
-            print(row(f"{autopilot}, {name}, {mode}", runs))
+        print(row(f"{autopilot}, {name}, {mode}", runs))
     return 0
 
 
