@@ -125,7 +125,9 @@ def main() -> int:
             except SitlError as exc:
                 print(f"head_to_head: {exc}", file=sys.stderr)
                 return 2
-            out_dir = args.out / autopilot / name.replace(" ", "_").replace("/", "") / mode / f"{i:02d}"
+            # no commas or spaces in the path: ArduPilot's --defaults is a comma-separated list
+            folder = [part.replace(" ", "_").replace("/", "").replace(",", "") for part in (name, mode)]
+            out_dir = args.out / autopilot / folder[0] / folder[1] / f"{i:02d}"
             shutil.rmtree(out_dir, ignore_errors=True)
             params: dict[str, float] = dict(BOOT_PARAMS[autopilot])
             if args.plnd_options is not None and autopilot == "ardupilot":
