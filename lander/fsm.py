@@ -88,6 +88,9 @@ TRANSITIONS: dict[tuple[Phase, Event], Phase] = {
     (Phase.DESCEND, Event.HAND_OVER): Phase.DELEGATED,  # with delegate.hand_over_height_m
     # the autopilot lands and disarms by itself (PX4 COM_DISARM_LAND, ArduPilot's LAND)
     (Phase.DELEGATED, Event.DISARMED): Phase.DONE,
+    # on the roof and the autopilot has not disarmed (ArduPilot's LAND following a moving target
+    # never did): lander disarms, as after its own landing
+    (Phase.DELEGATED, Event.TOUCHED_DOWN): Phase.TOUCHDOWN,
     (Phase.TRACK, Event.FIX_STALE): Phase.LOST,
     (Phase.DESCEND, Event.MISALIGNED): Phase.TRACK,
     (Phase.DESCEND, Event.COMMIT_OK): Phase.COMMIT,
@@ -202,9 +205,10 @@ class Guards:
         out: list[tuple[Event, str]] = []
         if obs.offboard_lost:
             out.append((Event.PILOT_TAKEOVER, "flight mode left offboard: the pilot has control"))
-        if obs.landed and phase in AIRBORNE:
+        flying = phase in AIRBORNE or phase is Phase.DELEGATED
+        if obs.landed and flying:
             out.append((Event.TOUCHED_DOWN, "vehicle reports it is on the ground"))
-        elif obs.contact and phase in AIRBORNE:
+        elif obs.contact and flying:
             out.append((Event.TOUCHED_DOWN, "ground contact: commanded down, no longer descending"))
         if obs.battery_fraction < f.battery_abort_fraction:
             out.append((Event.BATTERY_LOW, "battery below the abort threshold"))

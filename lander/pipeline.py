@@ -103,6 +103,7 @@ class LandingPipeline:
         self.last_fix_ned_m: Vec | None = None  # the last accepted fix, placed in the dead-reckoned frame
         self.first_detection_s: float | None = None
         self.seen_offboard = False
+        self.delegated = False  # delegate mode: handed over; the autopilot's modes are ours from then on
         self.search: SearchFollower | None = None  # the pattern, from entering SEARCH
         self.lean = LeanModel()  # this airframe's lean against its speed: where the camera looks
         self.lean_ne: tuple[float, float] | None = None  # the lean now (view features only)
@@ -238,10 +239,12 @@ class LandingPipeline:
             td_speed = predicted_touchdown_speed_mps(rel_v, to_contact_s, accel)
             offset = est.position_ned_m - nav
             err_now = float(math.hypot(offset[0], offset[1]))
-        descending_phase = phase in (Phase.COMMIT, Phase.DESCEND)
-        contact = descending_phase and self.contact.step(
-            t, self.controller.last_mps[2], float(vel[2]), height
-        )
+        descending_phase = phase in (Phase.COMMIT, Phase.DESCEND, Phase.DELEGATED)
+        # delegated, the autopilot's landing is what pushes down; contact only where the pad is known
+        pushed_mps = self.controller.last_mps[2]
+        if phase is Phase.DELEGATED:
+            pushed_mps = self.contact.cfg.commanded_down_min_mps if height is not None else 0.0
+        contact = descending_phase and self.contact.step(t, pushed_mps, float(vel[2]), height)
         if not descending_phase:
             self.contact.reset()
         climb_remaining = None
@@ -274,15 +277,17 @@ class LandingPipeline:
         return obs, height, err_h, miss
 
     def _pilot_has_it(self, tel: Telemetry) -> bool:
-        """The flight mode says someone else has the vehicle: out of offboard after lander had it,
-        or, delegated, in a mode that is neither the precision landing lander asked for (LAND, or
-        one MAVSDK cannot name: PX4's PRECLAND) nor still offboard before the switch."""
-        if self.fsm.phase is Phase.DELEGATED:
+        """The flight mode says someone else has the vehicle: out of offboard after lander had it, or,
+        once delegated (and on the roof after it), in a mode that is neither the precision landing
+        lander asked for (LAND, or one MAVSDK cannot name: PX4's PRECLAND) nor still offboard."""
+        if self.delegated:
             ours = (FlightMode.OFFBOARD, FlightMode.LAND, FlightMode.OTHER)
             return tel.armed and tel.flight_mode not in ours
         return self.seen_offboard and tel.flight_mode is not FlightMode.OFFBOARD
 
     def _enter(self, tr: Transition, pos: Vec, height_m: float | None) -> None:
+        if tr.target is Phase.DELEGATED:
+            self.delegated = True
         if tr.target in (Phase.TRACK, Phase.LOST, Phase.SEARCH):
             self.hold_d_m = float(pos[2])
         floor = self.mission.fsm.lost_min_height_m
@@ -342,6 +347,8 @@ class LandingPipeline:
         command = Command.NONE
         if phase in (Phase.TOUCHDOWN, Phase.DISARM):
             command = self._on_the_roof_command(t, phase, vel)
+            if m.controller.mode == "delegate":
+                return None, command, None  # the autopilot's landing has it: disarm only, no setpoint
         targets = self._targets(t, phase, pos, nav, vel, tel, est, height, err_h)
         out = self.controller.command(vehicle, est, targets)
         return Setpoint(out.velocity_ned_mps, yaw), command, out

@@ -132,7 +132,10 @@ def test_a_delegated_landing_over_mavlink_sends_targets_at_the_camera_rate_and_r
     # the stand-in lands within PX4's 0.2 m acceptance radius of the target, as PX4 SITL did: on
     # the pad's edge or beside it (how close is measured on the real autopilots, docs/results.md)
     assert summary.outcome in ("landed", "missed"), summary.lines()
-    assert [t["to"] for t in summary.transitions][-2:] == ["delegated", "done"]
+    phases = [t["to"] for t in summary.transitions]
+    # the autopilot lands; it disarms, or lander does once it rests on the roof
+    assert "delegated" in phases and phases[-1] == "done"
+    assert set(phases[phases.index("delegated") :]) <= {"delegated", "touchdown", "disarm", "done"}
     assert summary.touchdown_error_m is not None and summary.touchdown_error_m < 0.4
     assert summary.setpoints_sent > 0 and summary.landing_targets_sent > 30
     assert isinstance(flight.sim, BuiltInAutopilot)

@@ -130,7 +130,8 @@ def _delegated(summary: dict[str, Any], out_dir: Path) -> str:
     """The flight went through delegate mode to the autopilot's own landing and disarm."""
     why = _describe(summary, out_dir)
     phases = [t["to"] for t in summary["transitions"]]
-    assert phases[-2:] == ["delegated", "done"], why
+    assert "delegated" in phases and phases[-1] == "done", why  # disarmed by the autopilot or by lander
+    assert set(phases[phases.index("delegated") :]) <= {"delegated", "touchdown", "disarm", "done"}, why
     assert "descend" not in phases and "commit" not in phases, why  # the autopilot flew the descent
     assert int(summary["landing_targets_sent"]) > 50, why
     assert summary["touchdown_error_m"] is not None, "no truth: the landing was not judged\n" + why
