@@ -192,32 +192,33 @@ class MavsdkVehicle:
             if not await self._set_interval(message_id, hz):
                 log.warning("telemetry rate not set", message_id=message_id)
 
-    async def _set_interval(self, message_id: int, rate_hz: float) -> bool:
-        """MAV_CMD_SET_MESSAGE_INTERVAL to the vehicle's own system id; True when accepted."""
+    async def _command_long(self, command_id: int, params: tuple[float, ...], timeout_s: float) -> int | None:
+        """One COMMAND_LONG to the vehicle's autopilot (its system id, component 1); the ack's
+        MAV_RESULT (0: accepted).  Raises whatever MAVSDK raises for no answer."""
         assert self._direct is not None
-        fields = {
+        padded = (*params, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)[:7]
+        fields: dict[str, Any] = {
             "target_system": self.system_id,
             "target_component": 1,  # MAV_COMP_ID_AUTOPILOT1
-            "command": 511,
+            "command": command_id,
             "confirmation": 0,
-            "param1": float(message_id),
-            "param2": 1e6 / rate_hz,
-            "param3": 0.0,
-            "param4": 0.0,
-            "param5": 0.0,
-            "param6": 0.0,
-            "param7": 0.0,
+            **{f"param{i + 1}": float(v) for i, v in enumerate(padded)},
         }
         command = MavlinkMessage(message_name="COMMAND_LONG", fields_json=json.dumps(fields))
+        ack = await asyncio.wait_for(self._direct.send_command(command), timeout_s)
+        result = json.loads(ack.fields_json).get("result") if ack.fields_json else None
+        return None if result is None else int(result)
+
+    async def _set_interval(self, message_id: int, rate_hz: float) -> bool:
+        """MAV_CMD_SET_MESSAGE_INTERVAL to the vehicle's own system id; True when accepted."""
         try:
-            ack = await asyncio.wait_for(self._direct.send_command(command), 5.0)
+            result = await self._command_long(511, (float(message_id), 1e6 / rate_hz), 5.0)
         except Exception as exc:  # no answer, or no MavlinkDirect support
             log.warning(
                 "message interval not set", message_id=message_id, error=str(exc) or type(exc).__name__
             )
             return False
-        result = json.loads(ack.fields_json).get("result") if ack.fields_json else None
-        return bool(result == 0)
+        return result == 0
 
     async def close(self) -> None:
         if self._mavsdk is not None:
@@ -516,25 +517,11 @@ class MavsdkVehicle:
         if self.profile.name == "ardupilot":
             await self._call(VehicleFailure.COMMAND_FAILED, "land refused", self._action.land())
         else:
-            fields = {
-                "target_system": self.system_id,
-                "target_component": 1,
-                "command": 176,  # MAV_CMD_DO_SET_MODE
-                "confirmation": 0,
-                "param1": 1.0,  # MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
-                "param2": 4.0,  # PX4_CUSTOM_MAIN_MODE_AUTO
-                "param3": 9.0,  # PX4_CUSTOM_SUB_MODE_AUTO_PRECLAND
-                "param4": 0.0,
-                "param5": 0.0,
-                "param6": 0.0,
-                "param7": 0.0,
-            }
-            command = MavlinkMessage(message_name="COMMAND_LONG", fields_json=json.dumps(fields))
+            # MAV_CMD_DO_SET_MODE: custom mode enabled, PX4's main mode AUTO (4), sub mode PRECLAND (9)
             try:
-                ack = await asyncio.wait_for(self._direct.send_command(command), _COMMAND_TIMEOUT_S)
+                result = await self._command_long(176, (1.0, 4.0, 9.0), _COMMAND_TIMEOUT_S)
             except Exception as exc:
                 raise VehicleError(VehicleFailure.COMMAND_FAILED, f"precision land refused: {exc}") from exc
-            result = json.loads(ack.fields_json).get("result") if ack.fields_json else None
             if result != 0:
                 raise VehicleError(VehicleFailure.COMMAND_FAILED, f"precision land refused (result {result})")
         self._delegating = True
