@@ -119,7 +119,7 @@ class SitlAutopilot:
         params: dict[str, float] | None = None,
     ) -> None:
         self.install = install
-        self.root = root
+        self.root = root.resolve()  # the autopilot runs in root/work: every path it is given is absolute
         self.instance = instance
         self.params = params or {}
         self.log_path = root / "autopilot.log"
