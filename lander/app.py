@@ -637,11 +637,9 @@ class Flight:
             camera_fallbacks=use.fallbacks if use else None,
             camera_fallback_s=use.fallback_s if use else None,
             transitions=transitions,
-            final_phase=pipeline.fsm.phase.value if pipeline is not None else None,
             handed_over_to=self._handed_over_to,
             final_position_ned_m=tel.position_ned_m if tel is not None else None,
             final_armed=tel.armed if tel is not None else None,
-            control_time_s=(self.clock.now_s() - pipeline.start_time_s) if pipeline is not None else None,
             judged_by_truth=td is not None,
             landing_targets_sent=self.vehicle.landing_targets_sent,
         )

@@ -71,13 +71,11 @@ class FlightSummary:
     camera_fallbacks: int | None = None
     camera_fallback_s: float | None = None
     transitions: list[dict[str, Any]] = field(default_factory=list)
-    # how it ended: the last phase, the autopilot mode lander handed over to (land | hold), and the
-    # vehicle's last reported state
-    final_phase: str | None = None
+    # how it ended (the last phase is the last transition's): the autopilot mode lander handed over
+    # to (land | hold), and the vehicle's last reported state
     handed_over_to: str | None = None
     final_position_ned_m: tuple[float, float, float] | None = None
     final_armed: bool | None = None
-    control_time_s: float | None = None  # from lander taking control to the end
     judged_by_truth: bool = False  # a simulator's truth judged the touchdown
     landing_targets_sent: int = 0  # delegate mode: LANDING_TARGET messages to the autopilot
 

@@ -285,18 +285,17 @@ class FakePx4:
         """PX4's precision landing, reduced: over a valid target it descends at the land speed,
         off it (beyond PLD_HACC_RAD) it holds height and moves over; a target older than PLD_BTOUT
         is lost and it lands where it is (PX4's fallback; its climb to search is not modelled)."""
-        v = self.cfg.hold_kp_per_s * (self.hold_target_ned_m - pos)
+        descend = True
         if self._target_valid():
             assert self.target_ned_m is not None
             # the target is in the estimate's frame: the vehicle's estimate error carries over
             estimate_error = np.asarray(self.telemetry_state.position_ned_m) - pos
             target_truth = self.target_ned_m - estimate_error
             self.hold_target_ned_m = np.array([target_truth[0], target_truth[1], pos[2]])
-            v = self.cfg.hold_kp_per_s * (self.hold_target_ned_m - pos)
             off = float(np.hypot(*(target_truth[:2] - pos[:2])))
-            v[2] = self.cfg.land_speed_mps if off <= self.cfg.precland_acceptance_radius_m else 0.0
-        else:
-            v[2] = self.cfg.land_speed_mps
+            descend = off <= self.cfg.precland_acceptance_radius_m
+        v = self.cfg.hold_kp_per_s * (self.hold_target_ned_m - pos)
+        v[2] = self.cfg.land_speed_mps if descend else 0.0
         return v
 
     def _land_detector(self) -> None:
