@@ -27,7 +27,7 @@ _OUTCOME_WORDS = {
 }
 
 # outcomes whose touchdown was lander's own, on the pad or near it (else the autopilot's, anywhere)
-_ON_THE_PAD = ("landed", "missed", "crashed")
+ON_THE_PAD = ("landed", "missed", "crashed")
 
 # what lander handed the vehicle to, by outcome, when it was not landed by lander
 _AFTERWARDS = {
@@ -108,7 +108,7 @@ class FlightSummary:
         parts = []
         if self.time_to_land_s is not None:
             parts.append(f"{self.time_to_land_s:.1f} s from first seeing the pad to touchdown")
-        if self.touchdown_rel_speed_mps is not None and self.outcome in _ON_THE_PAD:
+        if self.touchdown_rel_speed_mps is not None and self.outcome in ON_THE_PAD:
             across, down = self.touchdown_rel_speed_mps
             parts.append(f"contact at {down:.2f} m/s down and {across:.2f} m/s across the pad")
         if self.detections == 0 and self.ticks:

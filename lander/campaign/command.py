@@ -14,7 +14,7 @@ from lander.campaign.runs import why_not_landed
 from lander.campaign.spec import Campaign
 from lander.campaign.stats import percentile
 from lander.campaign.store import StoreError
-from lander.summary import retries_words
+from lander.summary import ON_THE_PAD, retries_words
 
 EXIT_BAD_INPUT = 2
 
@@ -70,7 +70,7 @@ def run_line(r: dict[str, Any]) -> str:
     if r.get("touchdown_error_m") is not None:
         parts.append(f"{r['touchdown_error_m']:.3f} m from the centre")
     speed = r.get("touchdown_rel_speed_mps")
-    if speed is not None and r.get("outcome") in ("landed", "missed", "crashed"):
+    if speed is not None and r.get("outcome") in ON_THE_PAD:
         parts.append(f"contact {speed[1]:.2f} m/s down, {speed[0]:.2f} m/s across")
     if r.get("time_to_land_s") is not None:
         parts.append(f"{r['time_to_land_s']:.1f} s from first detection")
