@@ -26,7 +26,7 @@ from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import Any
+from typing import Any, NoReturn
 
 import cv2
 import numpy as np
@@ -303,6 +303,19 @@ class Flight:
         self._in_control = True
         log.info("offboard started")
 
+    async def _refused_unless_silent(self, exc: VehicleError) -> NoReturn:
+        """A command left unanswered because the vehicle fell silent is a lost link, not a refusal:
+        wait for the next message; none within the link timeout raises :class:`_LinkLost`."""
+        failed_s = self.clock.now_s()
+        while True:
+            last = self.vehicle.last_message_s()
+            if last is not None and last >= failed_s:
+                raise exc  # still talking: it did refuse
+            self._check_link()
+            if last is None and self.clock.now_s() - failed_s > self.mission.connection.link_timeout_s:
+                raise _LinkLost
+            await asyncio.sleep(0.05)
+
     def _check_link(self) -> None:
         last = self.vehicle.last_message_s()
         if last is not None and self.clock.now_s() - last > self.mission.connection.link_timeout_s:
@@ -427,7 +440,10 @@ class Flight:
         if command is Command.DELEGATE:
             if not self._delegated:
                 self._delegated = True
-                await vehicle.start_precision_landing()
+                try:
+                    await vehicle.start_precision_landing()
+                except VehicleError as exc:
+                    await self._refused_unless_silent(exc)
             if target is not None:
                 await vehicle.send_landing_target(target)
             return None
