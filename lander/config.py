@@ -592,6 +592,11 @@ class GuardConfig(_Model):
     go_around_after_s: PositiveFloat = Field(
         1.5, description="below the commit height yet unable to commit this long: go around, seconds"
     )
+    lift_off_m: PositiveFloat = Field(
+        0.3,
+        description="after touchdown, climbing this far above where it touched down means the vehicle "
+        "is flying: no disarm, go around (delegate mode: back to the autopilot's landing), m",
+    )
 
 
 class SearchPattern(StrEnum):
@@ -889,6 +894,15 @@ class SimAutopilotConfig(_Model):
     )
     precland_acceptance_radius_m: PositiveFloat = Field(
         0.2, description="PX4 PLD_HACC_RAD: over the target within this, the precision landing descends, m"
+    )
+    precland_search_altitude_m: PositiveFloat = Field(
+        10.0, description="PX4 PLD_SRCH_ALT: a lost target is searched for this high above home, m"
+    )
+    precland_search_timeout_s: PositiveFloat = Field(
+        10.0, description="PX4 PLD_SRCH_TOUT: a search this long without a target falls back to a landing, s"
+    )
+    precland_max_searches: Annotated[int, Field(ge=0, le=100)] = Field(
+        3, description="PX4 PLD_MAX_SRCH: searches before falling back to a landing where it is"
     )
     hold_kp_per_s: PositiveFloat = Field(
         1.0, description="fake autopilot's hold and land: velocity per metre of position error, 1/s"

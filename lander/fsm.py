@@ -73,6 +73,10 @@ class Event(StrEnum):
     PREDICTION_EXPIRED = "prediction_expired"
     CLIMB_DONE = "climb_done"
     HAND_OVER = "hand_over"  # delegate mode: centred over the pad on a fresh fix
+    # on the roof, yet climbing away from where it touched down: it is flying, not landed
+    LIFTED_OFF = "lifted_off"
+    # delegate mode, on the roof: the autopilot's landing lifted it again (its search, a retry)
+    AUTOPILOT_RESUMED = "autopilot_resumed"
 
 
 _FAILSAFES = (Event.BATTERY_LOW, Event.GEOFENCE, Event.MISSION_TIMEOUT)
@@ -106,6 +110,11 @@ TRANSITIONS: dict[tuple[Phase, Event], Phase] = {
     (Phase.GO_AROUND, Event.CLIMB_DONE): Phase.TRACK,
     (Phase.GO_AROUND, Event.FIX_STALE): Phase.LOST,
     (Phase.TOUCHDOWN, Event.DISARM_DELAY_DONE): Phase.DISARM,
+    # a touchdown that was not one (a hover just above the roof): never disarm a flying vehicle
+    (Phase.TOUCHDOWN, Event.LIFTED_OFF): Phase.GO_AROUND,
+    (Phase.DISARM, Event.LIFTED_OFF): Phase.GO_AROUND,
+    (Phase.TOUCHDOWN, Event.AUTOPILOT_RESUMED): Phase.DELEGATED,
+    (Phase.DISARM, Event.AUTOPILOT_RESUMED): Phase.DELEGATED,
     (Phase.DISARM, Event.DISARMED): Phase.DONE,
     # the autopilot kept refusing to disarm: its own LAND disarms when its land detector agrees
     (Phase.DISARM, Event.DISARM_TIMEOUT): Phase.ABORT,
@@ -159,6 +168,7 @@ class Observations:
     predicted_miss_m: float | None = None  # at touchdown, on the final-descent profile
     touchdown_speed_mps: float | None = None  # horizontal, relative to the pad, at touchdown
     climb_remaining_m: float | None = None  # to the climb's target (reacquire, go-around)
+    risen_m: float | None = None  # on the roof: climbed since touching down (None: not there)
 
 
 class Guards:
@@ -216,6 +226,11 @@ class Guards:
             out.append((Event.GEOFENCE, "outside the geofence"))
         if obs.mission_elapsed_s > f.mission_timeout_s:
             out.append((Event.MISSION_TIMEOUT, "mission time limit reached"))
+        on_roof = phase in (Phase.TOUCHDOWN, Phase.DISARM)
+        if on_roof and obs.armed and obs.risen_m is not None and obs.risen_m > g.lift_off_m:
+            # delegated, it is the autopilot's landing (a retry, its search) that lifted it
+            lifted = f"climbed {obs.risen_m:.2f} m since touching down: flying, not on the roof"
+            out.append((Event.AUTOPILOT_RESUMED if c.mode == "delegate" else Event.LIFTED_OFF, lifted))
         if not obs.armed and phase is Phase.DISARM:
             out.append((Event.DISARMED, "vehicle disarmed"))
         if not obs.armed and phase is Phase.DELEGATED:

@@ -98,6 +98,7 @@ class LandingPipeline:
         self.home_ned_m: Vec | None = None
         self.hold_d_m: float | None = None
         self.climb_target_d_m: float | None = None
+        self.touchdown_d_m: float | None = None  # where it touched down (the autopilot's down), on the roof
         self.yaw_sp_deg: float | None = None
         self.last_fix_capture_s: float | None = None
         self.last_fix_ned_m: Vec | None = None  # the last accepted fix, placed in the dead-reckoned frame
@@ -240,10 +241,13 @@ class LandingPipeline:
             offset = est.position_ned_m - nav
             err_now = float(math.hypot(offset[0], offset[1]))
         descending_phase = phase in (Phase.COMMIT, Phase.DESCEND, Phase.DELEGATED)
-        # delegated, the autopilot's landing is what pushes down; contact only where the pad is known
+        autopilot_landing = self._autopilot_landing(tel)
+        # delegated, the autopilot's landing is what pushes down: only while it says it is landing
+        # (a precision landing that lost the pad hovers, or climbs to search), where the pad is known
         pushed_mps = self.controller.last_mps[2]
         if phase is Phase.DELEGATED:
-            pushed_mps = self.contact.cfg.commanded_down_min_mps if height is not None else 0.0
+            pushing = height is not None and autopilot_landing
+            pushed_mps = self.contact.cfg.commanded_down_min_mps if pushing else 0.0
         contact = descending_phase and self.contact.step(t, pushed_mps, float(vel[2]), height)
         if not descending_phase:
             self.contact.reset()
@@ -273,8 +277,15 @@ class LandingPipeline:
             predicted_miss_m=miss,
             touchdown_speed_mps=td_speed,
             climb_remaining_m=climb_remaining,
+            risen_m=self._risen_m(pos),
         )
         return obs, height, err_h, miss
+
+    def _risen_m(self, pos: Vec) -> float | None:
+        """On the roof: how far the vehicle has climbed since it touched down (down is positive)."""
+        if self.fsm.phase not in (Phase.TOUCHDOWN, Phase.DISARM) or self.touchdown_d_m is None:
+            return None
+        return self.touchdown_d_m - float(pos[2])
 
     def _pilot_has_it(self, tel: Telemetry) -> bool:
         """The flight mode says someone else has the vehicle: out of offboard after lander had it, or,
@@ -301,6 +312,8 @@ class LandingPipeline:
             self.climb_target_d_m = float(pos[2]) - self.mission.fsm.go_around_climb_m
         if tr.target is Phase.REACQUIRE:
             self.climb_target_d_m = -self.mission.fsm.search_altitude_m
+        if tr.target is Phase.TOUCHDOWN:
+            self.touchdown_d_m = float(pos[2])
 
     def _yaw(self, dt: float, tel: Telemetry, est: TargetEstimate | None) -> float:
         c = self.mission.controller
@@ -346,18 +359,32 @@ class LandingPipeline:
             return Setpoint(out.velocity_ned_mps, yaw), Command.NONE, None
         command = Command.NONE
         if phase in (Phase.TOUCHDOWN, Phase.DISARM):
-            command = self._on_the_roof_command(t, phase, vel)
+            command = self._on_the_roof_command(t, phase, tel, pos, vel)
             if m.controller.mode == "delegate":
                 return None, command, None  # the autopilot's landing has it: disarm only, no setpoint
         targets = self._targets(t, phase, pos, nav, vel, tel, est, height, err_h)
         out = self.controller.command(vehicle, est, targets)
         return Setpoint(out.velocity_ned_mps, yaw), command, out
 
-    def _on_the_roof_command(self, t: float, phase: Phase, vel: Vec) -> Command:
+    @staticmethod
+    def _autopilot_landing(tel: Telemetry) -> bool:
+        """The autopilot reports its own landing: landing (PX4: a landing setpoint) or on the ground."""
+        return tel.landed_state in (LandedState.LANDING, LandedState.ON_GROUND)
+
+    def _on_the_roof_command(self, t: float, phase: Phase, tel: Telemetry, pos: Vec, vel: Vec) -> Command:
         f = self.mission.fsm
         if phase is not Phase.DISARM:
             return Command.NONE
-        supported = abs(float(vel[2])) <= _SUPPORTED_MAX_VERTICAL_MPS  # pressing down, not sinking
+        risen = self._risen_m(pos)
+        # pressing down, not sinking, and still where it touched down (delegated: with the
+        # autopilot landing, not holding a height): a forced disarm in the air drops the vehicle,
+        # so a hover that only looked like a touchdown never gets one
+        supported = (
+            abs(float(vel[2])) <= _SUPPORTED_MAX_VERTICAL_MPS
+            and risen is not None
+            and abs(risen) <= f.guards.lift_off_m
+            and (self.mission.controller.mode != "delegate" or self._autopilot_landing(tel))
+        )
         force_after = f.force_disarm_after_s
         waited = force_after is not None and self.fsm.time_in_phase_s(t) >= force_after
         return Command.FORCE_DISARM if supported and waited else Command.DISARM

@@ -110,6 +110,34 @@ def test_lockstep_pilot_takeover_while_delegated_stops_the_targets() -> None:
     assert all(phase is Phase.DELEGATED for _, phase in sent)  # and none before the hand-over
 
 
+def test_a_delegated_landing_that_climbs_off_the_roof_is_never_disarmed_in_the_air() -> None:
+    """What PX4 SITL did (docs/results.md): its precision landing touched the roof, the targets had
+    stopped, and after PLD_BTOUT it climbed to search.  lander, waiting on the roof to disarm,
+    must give the vehicle back to the autopilot's landing, never force a disarm in the air."""
+    mission = _delegate(camera_freeze_at_s=11.0, camera_freeze_for_s=120.0)  # no target after 11 s
+    assert mission.sim is not None
+    autopilot = mission.sim.autopilot.model_copy(update={"precland_target_timeout_s": 8.0})
+    mission = mission.model_copy(update={"sim": mission.sim.model_copy(update={"autopilot": autopilot})})
+    disarmed_in_air: list[float] = []
+    heights: list[float] = []
+
+    def watch(inputs: Any, out: Any, world: Any) -> None:
+        q = world.quad.state
+        heights.append(-float(q.position_ned_m[2]))
+        if not q.armed and not q.on_ground:
+            disarmed_in_air.append(inputs.time_s)
+
+    result = run_landing(mission, seed=1, on_tick=watch)
+    pairs = [(t.source, t.target) for t in result.transitions]
+    touchdown = pairs.index((Phase.DELEGATED, Phase.TOUCHDOWN))
+    resumed = next(t for t in result.transitions if t.source is Phase.DISARM)
+    assert resumed.target is Phase.DELEGATED and "since touching down" in resumed.reason
+    assert max(heights) > 9.0  # the stand-in's search climb (PLD_SRCH_ALT) did happen
+    assert not disarmed_in_air
+    assert pairs.index((Phase.DISARM, Phase.DELEGATED)) > touchdown
+    assert result.transitions[-1].target is Phase.DONE  # its fallback landing, then its disarm
+
+
 async def _fly(mission: MissionConfig, path: Path | None = None) -> tuple[FlightSummary, Any]:
     recorder = McapRecorder.open(path, mission) if path is not None else None
     if recorder is not None:

@@ -167,3 +167,39 @@ def test_go_around_after_its_dwell_low_and_unable_to_commit() -> None:
     assert tr is not None and tr.target is Phase.GO_AROUND
     assert tr.time_s == pytest.approx(dwell, abs=1 / 30 + 1e-9)
     assert math.isclose(sm.retries, 1)
+
+
+# ---------------------------------------------------------------- on the roof: never disarm a flying vehicle
+
+
+def _delegate_mission() -> MissionConfig:
+    return MissionConfig.model_validate({"controller": {"mode": "delegate"}})
+
+
+@pytest.mark.parametrize("phase", [Phase.TOUCHDOWN, Phase.DISARM])
+def test_a_touchdown_that_climbs_away_goes_around(phase: Phase) -> None:
+    """Offboard: a 'touchdown' after which the vehicle climbs past fsm.guards.lift_off_m was a
+    hover, not a landing: go around instead of disarming."""
+    m = MissionConfig()
+    sm = _machine(phase, m)
+    lift = m.fsm.guards.lift_off_m
+    assert sm.step(_obs(0.0, risen_m=lift - 0.05, height_m=None)) is None
+    tr = sm.step(_obs(0.1, risen_m=lift + 0.05, height_m=None))
+    assert tr is not None and tr.event is Event.LIFTED_OFF and tr.target is Phase.GO_AROUND
+
+
+@pytest.mark.parametrize("phase", [Phase.TOUCHDOWN, Phase.DISARM])
+def test_delegated_roof_phases_return_to_the_autopilots_landing_when_it_climbs(phase: Phase) -> None:
+    """Delegate mode: the autopilot's landing lifted the vehicle off the roof again (PX4's
+    precision landing lost the pad and climbs to search): lander does not disarm it."""
+    m = _delegate_mission()
+    sm = _machine(phase, m)
+    assert sm.step(_obs(0.0, risen_m=m.fsm.guards.lift_off_m - 0.05, height_m=None)) is None
+    tr = sm.step(_obs(0.1, risen_m=m.fsm.guards.lift_off_m + 0.05, height_m=None))
+    assert tr is not None and tr.event is Event.AUTOPILOT_RESUMED and tr.target is Phase.DELEGATED
+
+
+def test_a_disarmed_vehicle_is_done_even_if_its_estimate_moved() -> None:
+    sm = _machine(Phase.DISARM)
+    tr = sm.step(_obs(0.0, armed=False, risen_m=0.5, height_m=None))
+    assert tr is not None and tr.target is Phase.DONE

@@ -11,7 +11,7 @@ position mode.  No I/O and no clock: time comes in as an argument; the MAVLink w
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import Enum
 
 import numpy as np
@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from lander.config import MissionConfig, SimConfig
 from lander.sim.faults import FaultSchedule
 from lander.sim.world import World
-from lander.telemetry import FlightMode, Telemetry
+from lander.telemetry import FlightMode, LandedState, Telemetry
 
 Vec = NDArray[np.float64]
 
@@ -117,6 +117,10 @@ class FakePx4:
         self.target_ned_m: Vec | None = None
         self.target_s: float | None = None
         self.landing_targets = 0
+        self.precland_state = "approach"  # approach (and descent), search, fallback
+        self.precland_searches = 0
+        self.precland_search_since_s = 0.0
+        self.precland_descending = False
 
     # ------------------------------------------------------------------ queries
     @property
@@ -132,9 +136,23 @@ class FakePx4:
     def estimator_ready(self) -> bool:
         return self.time_s >= self.cfg.estimator_ready_after_s
 
+    @property
+    def landed_state(self) -> LandedState:
+        """EXTENDED_SYS_STATE's landed state as PX4 reports it: landing in LAND and PRECLAND."""
+        if self.on_ground:
+            return LandedState.ON_GROUND
+        if self.mode is Px4Mode.TAKEOFF:
+            return LandedState.TAKING_OFF
+        # PX4 says landing while its setpoint is a landing one: not in precision landing's
+        # horizontal approach or search (the real one reported in_air then, measured)
+        if self.mode is Px4Mode.LAND or (self.mode is Px4Mode.PRECLAND and self.precland_descending):
+            return LandedState.LANDING
+        return LandedState.IN_AIR
+
     def sample_telemetry(self) -> Telemetry:
         """The EKF-like (noisy, drifting) estimate, as the autopilot would publish it."""
-        self.telemetry_state = self.world.telemetry(self.time_s - self._last_telemetry_s)
+        telemetry = self.world.telemetry(self.time_s - self._last_telemetry_s)
+        self.telemetry_state = replace(telemetry, landed_state=self.landed_state)
         self._last_telemetry_s = self.time_s
         return self.telemetry_state
 
@@ -145,6 +163,8 @@ class FakePx4:
     def _set_mode(self, mode: Px4Mode, why: str) -> None:
         if mode is not self.mode:
             self.mode = mode
+            if mode is Px4Mode.PRECLAND:
+                self.precland_state, self.precland_searches = "approach", 0
             self.world.flight_mode = mode.flight_mode
             self.mode_changes.append((self.time_s, mode, why))
             self._log(f"mode {mode.name}: {why}")
@@ -283,10 +303,34 @@ class FakePx4:
 
     def _precland_velocity(self, pos: Vec) -> Vec:
         """PX4's precision landing, reduced: over a valid target it descends at the land speed,
-        off it (beyond PLD_HACC_RAD) it holds height and moves over; a target older than PLD_BTOUT
-        is lost and it lands where it is (PX4's fallback; its climb to search is not modelled)."""
+        off it (beyond PLD_HACC_RAD) it holds height and moves over.  A target older than PLD_BTOUT
+        is lost: it climbs to PLD_SRCH_ALT and waits there PLD_SRCH_TOUT for one (at most
+        PLD_MAX_SRCH times), then lands where it is (PX4's fallback)."""
         descend = True
-        if self._target_valid():
+        valid = self._target_valid()
+        if valid and self.precland_state == "search":
+            self.precland_state = "approach"
+            self._log("precland: target found again")
+        if not valid and self.precland_state == "approach" and self.target_s is not None:
+            if self.precland_searches < self.cfg.precland_max_searches:
+                self.precland_state = "search"
+                self.precland_searches += 1
+                self.precland_search_since_s = self.time_s
+                self.hold_target_ned_m = np.array([pos[0], pos[1], -self.cfg.precland_search_altitude_m])
+                self._log("precland: target lost, climbing to search")
+            else:
+                self.precland_state = "fallback"
+        if self.precland_state == "search":
+            if self.time_s - self.precland_search_since_s > self.cfg.precland_search_timeout_s:
+                self.precland_state = "fallback"
+                self.hold_target_ned_m = pos.copy()
+                self._log("precland: search timed out, landing where it is")
+            else:
+                self.precland_descending = False
+                v = self.cfg.hold_kp_per_s * (self.hold_target_ned_m - pos)
+                v[2] = float(np.clip(v[2], -self.cfg.takeoff_speed_mps, self.cfg.land_speed_mps))
+                return v
+        if valid and self.precland_state == "approach":
             assert self.target_ned_m is not None
             # the target is in the estimate's frame: the vehicle's estimate error carries over
             estimate_error = np.asarray(self.telemetry_state.position_ned_m) - pos
@@ -294,6 +338,7 @@ class FakePx4:
             self.hold_target_ned_m = np.array([target_truth[0], target_truth[1], pos[2]])
             off = float(np.hypot(*(target_truth[:2] - pos[:2])))
             descend = off <= self.cfg.precland_acceptance_radius_m
+        self.precland_descending = descend
         v = self.cfg.hold_kp_per_s * (self.hold_target_ned_m - pos)
         v[2] = self.cfg.land_speed_mps if descend else 0.0
         return v

@@ -24,6 +24,7 @@ from lander.config import MissionConfig
 from lander.frames import ned_to_geodetic, quaternion_from_rpy
 from lander.sim.autopilot import AutopilotEvent, FakePx4, Px4Mode, Result
 from lander.sim.camera import CameraView
+from lander.telemetry import LandedState
 
 log = structlog.get_logger("lander.sim.vehicle")
 
@@ -68,9 +69,12 @@ _PARAMS = {
     "MPC_XY_VEL_MAX": "max_speed_mps",
     "PLD_BTOUT": "precland_target_timeout_s",
     "PLD_HACC_RAD": "precland_acceptance_radius_m",
+    "PLD_SRCH_ALT": "precland_search_altitude_m",
+    "PLD_SRCH_TOUT": "precland_search_timeout_s",
+    "PLD_MAX_SRCH": "precland_max_searches",
 }
 # PX4's precision-landing parameters the stand-in does not model, reported with PX4's defaults
-_FIXED_PARAMS = {"PLD_FAPPR_ALT": 0.1, "PLD_SRCH_ALT": 10.0, "PLD_SRCH_TOUT": 10.0, "PLD_MAX_SRCH": 3.0}
+_FIXED_PARAMS = {"PLD_FAPPR_ALT": 0.1}
 # Messages that carry the (noisy) estimate: the estimate is sampled when one of them is due.
 _ESTIMATE_MESSAGES = frozenset(
     {
@@ -449,14 +453,16 @@ class FakeVehicle(asyncio.DatagramProtocol):
         )
 
     def _landed_state(self) -> int:
-        px4 = self.px4
-        if px4.on_ground:
-            return int(mavlink.MAV_LANDED_STATE_ON_GROUND)
-        if px4.mode is Px4Mode.TAKEOFF:
-            return int(mavlink.MAV_LANDED_STATE_TAKEOFF)
-        if px4.mode is Px4Mode.LAND:
-            return int(mavlink.MAV_LANDED_STATE_LANDING)
-        return int(mavlink.MAV_LANDED_STATE_IN_AIR)
+        return _MAV_LANDED_STATE[self.px4.landed_state]
+
+
+_MAV_LANDED_STATE = {
+    LandedState.ON_GROUND: int(mavlink.MAV_LANDED_STATE_ON_GROUND),
+    LandedState.TAKING_OFF: int(mavlink.MAV_LANDED_STATE_TAKEOFF),
+    LandedState.LANDING: int(mavlink.MAV_LANDED_STATE_LANDING),
+    LandedState.IN_AIR: int(mavlink.MAV_LANDED_STATE_IN_AIR),
+    LandedState.UNKNOWN: int(mavlink.MAV_LANDED_STATE_UNDEFINED),
+}
 
 
 async def serve_standalone(mission: MissionConfig, stop: asyncio.Event) -> FakeVehicle:

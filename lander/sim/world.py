@@ -95,8 +95,10 @@ class World:
         self.battery = max(0.0, self.battery - self.faults.battery_drain(dt_s))
         if q.on_ground:
             surface_d, on_roof = self._surface_d_m(q.position_ned_m)
-            if q.armed and velocity_sp[2] < -0.2 and self.touchdown is None:
-                q.on_ground = False  # lift-off (takeoff from the ground)
+            if q.armed and velocity_sp[2] < -0.2:
+                # lift-off: a takeoff, or an autopilot that climbs away after touching down (PX4's
+                # precision landing searching for a lost target); the judge keeps the first contact
+                q.on_ground = False
                 self.quad.reset_integrators()
             else:
                 if on_roof:
