@@ -26,8 +26,10 @@ install: $(STAMP)
 fly: $(STAMP)
 	$(BIN)/lander fly --config $(MISSION)
 
+# Two workers, whole files to each (module fixtures stay in one process): most of the suite is
+# real-time flights against the fake vehicle, waiting on its clock more than on the CPU.
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile
 
 # Whole flights against the real autopilots (real time, ~10 min): PX4_SITL and ARDUPILOT_SITL name
 # the SITL folders (../shared/sitl/px4 and ../shared/sitl/ardupilot here, or builds of your own).
