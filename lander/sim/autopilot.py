@@ -138,7 +138,7 @@ class FakePx4:
 
     @property
     def landed_state(self) -> LandedState:
-        """EXTENDED_SYS_STATE's landed state as PX4 reports it: landing in LAND and PRECLAND."""
+        """EXTENDED_SYS_STATE's landed state as PX4 reports it: landing in LAND and in PRECLAND's descent."""
         if self.on_ground:
             return LandedState.ON_GROUND
         if self.mode is Px4Mode.TAKEOFF:
