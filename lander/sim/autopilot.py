@@ -68,6 +68,14 @@ _FLIGHT_MODE = {
 }
 
 
+class PreclandStage(Enum):
+    """Where the stand-in's precision landing is (PX4's navigator states, reduced)."""
+
+    APPROACH = "approach"  # over or towards a valid target, descending within PLD_HACC_RAD
+    SEARCH = "search"  # the target lost: climbed to PLD_SRCH_ALT, waiting for one
+    FALLBACK = "fallback"  # searches spent or timed out: a plain landing where it is
+
+
 class Result(Enum):
     """MAV_RESULT values the fake answers with."""
 
@@ -117,7 +125,7 @@ class FakePx4:
         self.target_ned_m: Vec | None = None
         self.target_s: float | None = None
         self.landing_targets = 0
-        self.precland_state = "approach"  # approach (and descent), search, fallback
+        self.precland_stage = PreclandStage.APPROACH
         self.precland_searches = 0
         self.precland_search_since_s = 0.0
         self.precland_descending = False
@@ -164,7 +172,7 @@ class FakePx4:
         if mode is not self.mode:
             self.mode = mode
             if mode is Px4Mode.PRECLAND:
-                self.precland_state, self.precland_searches = "approach", 0
+                self.precland_stage, self.precland_searches = PreclandStage.APPROACH, 0
             self.world.flight_mode = mode.flight_mode
             self.mode_changes.append((self.time_s, mode, why))
             self._log(f"mode {mode.name}: {why}")
@@ -308,21 +316,21 @@ class FakePx4:
         PLD_MAX_SRCH times), then lands where it is (PX4's fallback)."""
         descend = True
         valid = self._target_valid()
-        if valid and self.precland_state == "search":
-            self.precland_state = "approach"
+        if valid and self.precland_stage is PreclandStage.SEARCH:
+            self.precland_stage = PreclandStage.APPROACH
             self._log("precland: target found again")
-        if not valid and self.precland_state == "approach" and self.target_s is not None:
+        if not valid and self.precland_stage is PreclandStage.APPROACH and self.target_s is not None:
             if self.precland_searches < self.cfg.precland_max_searches:
-                self.precland_state = "search"
+                self.precland_stage = PreclandStage.SEARCH
                 self.precland_searches += 1
                 self.precland_search_since_s = self.time_s
                 self.hold_target_ned_m = np.array([pos[0], pos[1], -self.cfg.precland_search_altitude_m])
                 self._log("precland: target lost, climbing to search")
             else:
-                self.precland_state = "fallback"
-        if self.precland_state == "search":
+                self.precland_stage = PreclandStage.FALLBACK
+        if self.precland_stage is PreclandStage.SEARCH:
             if self.time_s - self.precland_search_since_s > self.cfg.precland_search_timeout_s:
-                self.precland_state = "fallback"
+                self.precland_stage = PreclandStage.FALLBACK
                 self.hold_target_ned_m = pos.copy()
                 self._log("precland: search timed out, landing where it is")
             else:
@@ -330,7 +338,7 @@ class FakePx4:
                 v = self.cfg.hold_kp_per_s * (self.hold_target_ned_m - pos)
                 v[2] = float(np.clip(v[2], -self.cfg.takeoff_speed_mps, self.cfg.land_speed_mps))
                 return v
-        if valid and self.precland_state == "approach":
+        if valid and self.precland_stage is PreclandStage.APPROACH:
             assert self.target_ned_m is not None
             # the target is in the estimate's frame: the vehicle's estimate error carries over
             estimate_error = np.asarray(self.telemetry_state.position_ned_m) - pos

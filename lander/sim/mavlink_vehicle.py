@@ -75,6 +75,14 @@ _PARAMS = {
 }
 # PX4's precision-landing parameters the stand-in does not model, reported with PX4's defaults
 _FIXED_PARAMS = {"PLD_FAPPR_ALT": 0.1}
+# EXTENDED_SYS_STATE's landed_state for the fake's own (lander.telemetry.LandedState)
+_MAV_LANDED_STATE = {
+    LandedState.ON_GROUND: int(mavlink.MAV_LANDED_STATE_ON_GROUND),
+    LandedState.TAKING_OFF: int(mavlink.MAV_LANDED_STATE_TAKEOFF),
+    LandedState.LANDING: int(mavlink.MAV_LANDED_STATE_LANDING),
+    LandedState.IN_AIR: int(mavlink.MAV_LANDED_STATE_IN_AIR),
+    LandedState.UNKNOWN: int(mavlink.MAV_LANDED_STATE_UNDEFINED),
+}
 # Messages that carry the (noisy) estimate: the estimate is sampled when one of them is due.
 _ESTIMATE_MESSAGES = frozenset(
     {
@@ -454,15 +462,6 @@ class FakeVehicle(asyncio.DatagramProtocol):
 
     def _landed_state(self) -> int:
         return _MAV_LANDED_STATE[self.px4.landed_state]
-
-
-_MAV_LANDED_STATE = {
-    LandedState.ON_GROUND: int(mavlink.MAV_LANDED_STATE_ON_GROUND),
-    LandedState.TAKING_OFF: int(mavlink.MAV_LANDED_STATE_TAKEOFF),
-    LandedState.LANDING: int(mavlink.MAV_LANDED_STATE_LANDING),
-    LandedState.IN_AIR: int(mavlink.MAV_LANDED_STATE_IN_AIR),
-    LandedState.UNKNOWN: int(mavlink.MAV_LANDED_STATE_UNDEFINED),
-}
 
 
 async def serve_standalone(mission: MissionConfig, stop: asyncio.Event) -> FakeVehicle:
