@@ -387,6 +387,14 @@ class PidConfig(_Model):
         description="integrate only while the horizontal error is within this (a steady offset "
         "over the pad, e.g. the lag in a turn; never the approach), m",
     )
+    integral_frame: Literal["north_east", "pad_path"] = Field(
+        "pad_path",
+        description="the frame the integral is kept in: pad_path turns it with the pad's heading, so "
+        "the lag behind a turning robot it removes turns with it (control/pid.py); north_east is fixed",
+    )
+    path_frame_min_speed_mps: PositiveFloat = Field(
+        0.5, description="the pad's heading turns the integral only above this speed (below, it holds), m/s"
+    )
     output_limit_mps: PositiveFloat = Field(
         4.0, description="the PID's velocity output is capped here (before the feed-forward), m/s"
     )

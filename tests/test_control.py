@@ -125,3 +125,35 @@ def test_final_descent_time_is_the_profile_integrated(height_m: float) -> None:
 def test_contact_speed_above_the_commit_speed_is_refused() -> None:
     with pytest.raises(ValueError, match="contact_speed_mps"):
         ControllerConfig(contact_speed_mps=1.5)
+
+
+def _integral_behind_a_circling_pad(frame: str) -> tuple[float, float]:
+    """Follow a pad circling at 0.5 rad/s with the vehicle 0.2 m behind it along its path (the
+    autopilot's lag in a turn); return the cosine between the integral term and the lag, and its
+    size, after 1.5 turns."""
+    cfg = ControllerConfig(horizontal=CFG.horizontal.model_copy(update={"integral_frame": frame}))
+    ctrl = LandingController(cfg)
+    omega, speed, dt = 0.5, 2.0, 0.05
+    terms = None
+    for k in range(int(1.5 * 2 * math.pi / omega / dt)):
+        heading = omega * k * dt
+        along = np.array([math.cos(heading), math.sin(heading), 0.0])
+        pad_v = speed * along
+        vehicle = -0.2 * along  # the pad at the origin, the vehicle behind it
+        out = ctrl.track(vehicle, pad_v, np.zeros(3), pad_v, 0.0, dt, integrate=True)
+        terms = out.pid
+    assert terms is not None
+    i_n, i_e = terms.i_mps
+    size = math.hypot(i_n, i_e)
+    heading = omega * (k * dt)
+    return (i_n * math.cos(heading) + i_e * math.sin(heading)) / size, size
+
+
+def test_the_integral_turns_with_a_circling_pad() -> None:
+    # Kept along the pad's path, the integral keeps pushing towards the lag as the robot turns;
+    # kept in north/east, it averages a lag that rotates under it and points off the lag.
+    cos_path, size_path = _integral_behind_a_circling_pad("pad_path")
+    cos_fixed, _ = _integral_behind_a_circling_pad("north_east")
+    assert cos_path > 0.99
+    assert size_path > 0.3  # it has grown: the lag is steady in the path frame
+    assert cos_fixed < 0.8

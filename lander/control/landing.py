@@ -138,6 +138,7 @@ class LandingController:
         self.pid = HorizontalPid(cfg.horizontal)
         self.last_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self.shortfall = VelocityShortfall()  # made up for while following the pad
+        self.path_heading_rad = 0.0  # the pad's heading, the integral's frame (pad_path)
 
     def command(
         self, vehicle: VehicleState, estimate: TargetEstimate | None, targets: PhaseTargets
@@ -225,6 +226,13 @@ class LandingController:
         self.pid.reset()
         return CascadeOutput(self.emit((vx, vy, vz), dt_s), None, (0.0, 0.0))
 
+    def _follow_heading(self, pad_velocity_mps: Vec) -> None:
+        """The integral's frame follows the pad's heading while it moves (held while it stands)."""
+        h = self.cfg.horizontal
+        vn, ve = float(pad_velocity_mps[0]), float(pad_velocity_mps[1])
+        if h.integral_frame == "pad_path" and math.hypot(vn, ve) >= h.path_frame_min_speed_mps:
+            self.path_heading_rad = math.atan2(ve, vn)
+
     def track(
         self,
         vehicle_ned_m: Vec,
@@ -245,6 +253,7 @@ class LandingController:
         """
         weight = clamp(feedforward_weight, 0.0, 1.0)
         pad_velocity_mps = pad_velocity_mps * weight
+        self._follow_heading(pad_velocity_mps)
         if pad_accel_mps2 is not None and np.all(np.isfinite(pad_accel_mps2)):
             # Where the pad's velocity is going: the inner loop lags by about its time constant,
             # so ask now for the velocity the pad will have then (a turning robot's centripetal
@@ -273,7 +282,13 @@ class LandingController:
             vehicle_ned_m, vehicle_velocity_mps, pad_ned_m, pad_velocity_mps, self.cfg.lead_time_s
         )
         rel_v = pad_velocity_mps - vehicle_velocity_mps
-        terms = self.pid.step((float(e[0]), float(e[1])), (float(rel_v[0]), float(rel_v[1])), dt_s, integrate)
+        terms = self.pid.step(
+            (float(e[0]), float(e[1])),
+            (float(rel_v[0]), float(rel_v[1])),
+            dt_s,
+            integrate,
+            frame_rad=self.path_heading_rad,
+        )
         ff = (float(pad_velocity_mps[0]), float(pad_velocity_mps[1]))
         # The position term too waits for the pad's velocity: on a fresh track of a pad driving
         # towards the vehicle, full gain lunges at where it was seen, then must reverse, and the
