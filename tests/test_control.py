@@ -157,3 +157,15 @@ def test_the_integral_turns_with_a_circling_pad() -> None:
     assert cos_path > 0.99
     assert size_path > 0.3  # it has grown: the lag is steady in the path frame
     assert cos_fixed < 0.8
+
+
+def test_a_non_finite_pad_velocity_leaves_the_integral_usable() -> None:
+    # One tick of an infinite or NaN velocity must not poison the integral's frame for good.
+    ctrl = LandingController(CFG)
+    vehicle, pad = np.array([-0.1, 0.0, 0.0]), np.zeros(3)
+    with np.errstate(invalid="ignore"):
+        ctrl.track(vehicle, np.zeros(3), pad, np.array([math.inf, math.nan, 0.0]), 0.0, 0.05, integrate=True)
+    assert math.isfinite(ctrl.path_heading_rad)
+    out = ctrl.track(vehicle, np.zeros(3), pad, np.array([1.0, 0.0, 0.0]), 0.0, 0.05, integrate=True)
+    assert out.pid is not None and all(math.isfinite(v) for v in out.pid.i_mps)
+    assert out.velocity_ned_mps[0] > 0.0  # still following the pad north

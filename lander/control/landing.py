@@ -231,7 +231,9 @@ class LandingController:
         h = self.cfg.horizontal
         vn, ve = float(pad_velocity_mps[0]), float(pad_velocity_mps[1])
         if h.integral_frame == "pad_path" and math.hypot(vn, ve) >= h.path_frame_min_speed_mps:
-            self.path_heading_rad = math.atan2(ve, vn)
+            heading = math.atan2(ve, vn)
+            if math.isfinite(heading):  # an infinite velocity must not turn the integral into NaN
+                self.path_heading_rad = heading
 
     def track(
         self,

@@ -30,7 +30,7 @@ def limit_norm(x: float, y: float, limit: float) -> tuple[float, float, bool]:
 
 
 def rotate(x: float, y: float, angle_rad: float) -> tuple[float, float]:
-    """(x, y) turned counter-clockwise by ``angle_rad`` (north→east is positive in NED)."""
+    """(north, east) turned by ``angle_rad`` from north towards east (a heading's sense)."""
     c, s = math.cos(angle_rad), math.sin(angle_rad)
     return (c * x - s * y, s * x + c * y)
 
@@ -68,7 +68,10 @@ class HorizontalPid:
         inside = math.hypot(error_m[0], error_m[1]) <= c.integral_zone_m
         gain = c.ki_per_s2 if inside and integrate else 0.0
         e_path = rotate(error_m[0], error_m[1], -frame_rad)
-        trial = [self.integral[k] + gain * e_path[k] * dt_s for k in range(2)]
+        step = [gain * e_path[k] * dt_s for k in range(2)]
+        if not all(math.isfinite(v) for v in step):  # 0 × inf is NaN: never keep one in the integral
+            step = [0.0, 0.0]
+        trial = [self.integral[k] + step[k] for k in range(2)]
         lim = c.integral_limit_mps
         trial = [clamp(v, -lim, lim) for v in trial]
         ti = rotate(trial[0], trial[1], frame_rad)
