@@ -336,6 +336,11 @@ class EstimatorConfig(_Model):
     accel_time_constant_s: PositiveFloat = Field(
         1.5, description="the estimated acceleration decays over this time when not observed, s"
     )
+    accel_horizon_s: PositiveFloat | None = Field(
+        None,
+        description="predicting this long past the last fix, hold the velocity reached and drop the "
+        "acceleration (a long chase of a pad out of view), s; null carries the model's acceleration",
+    )
     initial_accel_std_mps2: PositiveFloat = Field(
         1.0, description="the pad's acceleration uncertainty when a track starts, m/s²"
     )

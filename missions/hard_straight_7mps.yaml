@@ -5,6 +5,11 @@ fsm:
   search_altitude_m: 6.0
   geofence_radius_m: 300.0  # at 7 m/s the chase covers ~150 m before touchdown
   mission_timeout_s: 120.0
+estimator:
+  # the pad crosses the footprint in under half a second, and the chase that follows runs blind for
+  # seconds: coast at the velocity reached instead of carrying the acceleration the last fixes, at
+  # the image's edge, suggest (18/20 landed without, 19/20 with; docs/results.md)
+  accel_horizon_s: 0.5
 controller:
   # at this speed the vehicle leans ~20° into the drag and its camera looks 2 m behind it:
   # aim ahead of the pad by that, and hold back setpoint steps that would lean it out of view

@@ -59,3 +59,41 @@ def test_bank_velocity_error_against_the_singer_filter(ugv: SimUgvConfig, max_ra
 
     bank, singer = rms(BANK), rms(EstimatorConfig(models=[MotionModel.SINGER]))
     assert bank <= max_ratio * singer, (bank, singer)
+
+
+def test_a_long_prediction_coasts_at_the_velocity_reached_past_the_horizon() -> None:
+    """A pad seen speeding up (0.5 s at 2 m/s², from 7 m/s) and then lost: within the horizon the
+    prediction carries the acceleration as before; past it, the velocity holds and the position
+    moves on at that velocity, while without a horizon the acceleration keeps changing it."""
+
+    def filt(horizon_s: float | None) -> TargetFilter:
+        f = TargetFilter(EstimatorConfig(models=[MotionModel.SINGER], accel_horizon_s=horizon_s))
+        rng = np.random.default_rng(3)
+        for k in range(31):  # 7 m/s, then 2 m/s² from t = 0.5 s
+            t = k / 30
+            x = 7.0 * t + (t > 0.5) * (t - 0.5) ** 2
+            f.update(t, np.array([x, 0.0, -0.3]) + rng.normal(0, 0.01, 3), np.eye(3) * 1e-4, 0.0)
+        return f
+
+    coasting, carried = filt(0.5), filt(None)
+    last_s = 1.0
+    # inside the horizon both predict the same
+    a, b = coasting.estimate(last_s + 0.4), carried.estimate(last_s + 0.4)
+    assert a is not None and b is not None
+    np.testing.assert_allclose(a.position_ned_m, b.position_ned_m, atol=1e-9)
+    assert a.acceleration_ned_mps2 is not None and a.acceleration_ned_mps2[0] > 0.5  # it saw the push
+    # past it, the coasting one holds the velocity it reached at the horizon
+    at_horizon = coasting.estimate(last_s + 0.5)
+    late, later = coasting.estimate(last_s + 3.0), coasting.estimate(last_s + 6.0)
+    assert at_horizon is not None and late is not None and later is not None
+    np.testing.assert_allclose(late.velocity_ned_mps, at_horizon.velocity_ned_mps, atol=1e-9)
+    assert late.acceleration_ned_mps2 is not None and not late.acceleration_ned_mps2.any()
+    np.testing.assert_allclose(
+        later.position_ned_m - late.position_ned_m, 3.0 * late.velocity_ned_mps, atol=1e-9
+    )
+    # the model's own prediction keeps accelerating: a different velocity by then
+    carried_late = carried.estimate(last_s + 3.0)
+    assert carried_late is not None
+    assert carried_late.velocity_ned_mps[0] - late.velocity_ned_mps[0] > 0.2
+    # the uncertainty grows the same either way: only the mean coasts
+    assert late.position_std_m == pytest.approx(carried_late.position_std_m)

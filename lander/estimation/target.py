@@ -3,7 +3,8 @@
 Measurements are pad fixes at their *capture* time, turned into NED with the vehicle's position at
 that time (interpolated from telemetry history): latency is compensated by construction, and the
 pad's velocity comes out as a state — the robot does not have to say it is moving.  The filter
-keeps its state at the last accepted measurement and predicts forward on demand, without mutating.
+keeps its state at the last accepted measurement and predicts forward on demand, without mutating
+(past ``estimator.accel_horizon_s``, if set, at the velocity reached: a long chase coasts).
 """
 
 from __future__ import annotations
@@ -139,8 +140,21 @@ class TargetFilter:
                     d = self.xs[i] - x0
                     p0 += w[i] * (self.ps[i] + np.outer(d, d))
             f, q = transition(model, self._cfg, dt)
-            out.append((f @ x0, f @ p0 @ f.T + q))
+            out.append((self._coast(model, x0, dt, f), f @ p0 @ f.T + q))
         return c, out
+
+    def _coast(self, model: MotionModel, x0: Vec, dt: float, f: NDArray[np.float64]) -> Vec:
+        """The predicted mean: past ``accel_horizon_s`` without a fix, at the velocity reached
+        by then.  The acceleration of the last fixes (often of a pad at the image's edge) is not
+        carried into a long chase; the covariance still grows by the model."""
+        horizon_s = self._cfg.accel_horizon_s
+        if horizon_s is None or dt <= horizon_s:
+            return f @ x0
+        f_h, _ = transition(model, self._cfg, horizon_s)
+        x = f_h @ x0
+        x[0:3] += x[3:6] * (dt - horizon_s)
+        x[6:9] = 0.0
+        return x
 
     @staticmethod
     def _combine(
