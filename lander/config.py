@@ -561,6 +561,11 @@ class ControllerConfig(_Model):
     yaw_align: bool = Field(
         False, description="turn the vehicle to the pad's yaw while tracking (the thesis does not)"
     )
+    yaw_wide_axis_along_path: bool = Field(
+        False,
+        description="while tracking a moving pad, turn the vehicle so the image's wide axis lies along "
+        "the pad's path (where brakes, starts and the lean move it): instead of yaw_align",
+    )
     yaw_kp_per_s: PositiveFloat = Field(
         1.0, description="yaw rate per degree of yaw error when aligning, 1/s"
     )

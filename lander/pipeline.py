@@ -28,7 +28,7 @@ from lander.control.landing import (
 )
 from lander.control.pid import clamp
 from lander.control.search import SearchFollower, pattern_points
-from lander.control.view import LeanModel, ViewLimit, lean_of
+from lander.control.view import LeanModel, ViewLimit, lean_of, wide_axis_heading_deg, wide_axis_yaw_deg
 from lander.estimation.dead_reckoning import DeadReckoning
 from lander.estimation.target import PositionHistory, TargetEstimate, TargetFilter, UpdateResult
 from lander.frames import rot_from_rpy, wrap_angle_rad
@@ -107,6 +107,7 @@ class LandingPipeline:
         self.delegated = False  # delegate mode: handed over; the autopilot's modes are ours from then on
         self.search: SearchFollower | None = None  # the pattern, from entering SEARCH
         self.lean = LeanModel()  # this airframe's lean against its speed: where the camera looks
+        self._wide_axis_offset_deg = wide_axis_heading_deg(mission.camera)
         self.lean_ne: tuple[float, float] | None = None  # the lean now (view features only)
         self.search_target_ne_m: tuple[float, float] | None = None
         self.descent_gate: DescentGate | None = None
@@ -319,12 +320,32 @@ class LandingPipeline:
         c = self.mission.controller
         current = self.yaw_sp_deg if self.yaw_sp_deg is not None else 0.0
         tracking = self.fsm.phase in (Phase.TRACK, Phase.DESCEND, Phase.COMMIT, Phase.LOST, Phase.GO_AROUND)
+        target_deg = None
         if c.yaw_align and tracking and est is not None and est.yaw_ned_deg is not None:
-            err = math.degrees(wrap_angle_rad(math.radians(est.yaw_ned_deg - current)))
+            target_deg = est.yaw_ned_deg
+        if c.yaw_wide_axis_along_path and tracking and est is not None:
+            across_deg = self._wide_axis_yaw_deg(est, current)
+            target_deg = across_deg if across_deg is not None else target_deg
+        if target_deg is not None and math.isfinite(target_deg):
+            err = math.degrees(wrap_angle_rad(math.radians(target_deg - current)))
             rate = clamp(c.yaw_kp_per_s * err, -c.max_yaw_rate_deg_s, c.max_yaw_rate_deg_s)
             current = math.degrees(wrap_angle_rad(math.radians(current + rate * dt)))
         self.yaw_sp_deg = current
         return current
+
+    def _wide_axis_yaw_deg(self, est: TargetEstimate, current_deg: float) -> float | None:
+        """The yaw that lays the image's wide axis along the pad's path (of the two, the nearer),
+        while the pad's motion is known: the along-path errors a brake, a start or the drag's lean
+        make then move the pad along the wide field of view, not the narrow one."""
+        vn, ve = float(est.velocity_ned_mps[0]), float(est.velocity_ned_mps[1])
+        known = self.filter.feedforward_weight(est.velocity_std_at_fix_mps) >= 0.5
+        speed = math.hypot(vn, ve)
+        if (
+            not (known and math.isfinite(speed))
+            or speed < self.mission.controller.horizontal.path_frame_min_speed_mps
+        ):
+            return None
+        return wide_axis_yaw_deg(math.degrees(math.atan2(ve, vn)), self._wide_axis_offset_deg, current_deg)
 
     def _act(
         self,

@@ -8,8 +8,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lander.config import ControllerConfig, EstimatorConfig
+from lander.config import CameraConfig, ControllerConfig, EstimatorConfig, MountConfig
 from lander.control.landing import LandingController, final_descent_speed_mps, final_descent_time_s
+from lander.control.view import wide_axis_heading_deg, wide_axis_yaw_deg
 from lander.estimation.target import TargetFilter
 
 CFG = ControllerConfig()
@@ -169,3 +170,14 @@ def test_a_non_finite_pad_velocity_leaves_the_integral_usable() -> None:
     out = ctrl.track(vehicle, np.zeros(3), pad, np.array([1.0, 0.0, 0.0]), 0.0, 0.05, integrate=True)
     assert out.pid is not None and all(math.isfinite(v) for v in out.pid.i_mps)
     assert out.velocity_ned_mps[0] > 0.0  # still following the pad north
+
+
+def test_the_wide_axis_of_the_image_and_the_yaw_that_lays_it_along_a_path() -> None:
+    assert wide_axis_heading_deg(CameraConfig()) == pytest.approx(90.0)  # 848 wide: body right
+    turned = CameraConfig(mount=MountConfig(tilt_rpy_deg=(0.0, 0.0, 90.0)))
+    assert abs(wide_axis_heading_deg(turned)) % 180.0 == pytest.approx(0.0, abs=1e-9)  # now fore-aft
+    # a robot driving north: face east or west, whichever is nearer
+    assert wide_axis_yaw_deg(0.0, 90.0, current_yaw_deg=-10.0) == pytest.approx(-90.0)
+    assert wide_axis_yaw_deg(0.0, 90.0, current_yaw_deg=170.0) == pytest.approx(90.0)
+    assert wide_axis_yaw_deg(45.0, 90.0, current_yaw_deg=-30.0) == pytest.approx(-45.0)
+    assert wide_axis_yaw_deg(-170.0, 90.0, current_yaw_deg=100.0) == pytest.approx(100.0)

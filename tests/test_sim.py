@@ -1,14 +1,17 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from lander.cli import main
 from lander.config import MissionConfig, SimConfig, SimFaultsConfig, SimUgvConfig, UgvPath, load_mission
+from lander.estimation.target import TargetEstimate
 from lander.fsm import Phase
-from lander.pipeline import TickInputs, TickOutput
+from lander.pipeline import LandingPipeline, TickInputs, TickOutput
 from lander.sim.lockstep import run_landing
 from lander.sim.world import World
 from lander.telemetry import Command, FlightMode
@@ -253,3 +256,60 @@ def test_losing_the_pad_low_climbs_to_the_floor_instead_of_holding() -> None:
     assert heights[0] < 0.8 and max(heights) - heights[0] >= 0.25
     assert min(heights) >= heights[0] - 0.05  # and never sinks below where it lost the pad
     assert result.outcome == "landed"
+
+
+def test_facing_across_the_path_lays_the_wide_field_of_view_along_it() -> None:
+    """With `yaw_wide_axis_along_path`, a vehicle tracking the 2 m/s robot (driving along 45°)
+    turns until its image's wide axis (body right, 69° against 43°) lies along the robot's path,
+    and still lands; without it the yaw holds where it started."""
+    base = load_mission(ROOT / "missions/thesis_diagonal_2mps.yaml")
+    assert base.sim is not None
+    course_deg = base.sim.ugv.heading_deg
+
+    def flown(on: bool) -> tuple[str, list[float]]:
+        ctl = base.controller.model_copy(update={"yaw_wide_axis_along_path": on})
+        yaws: list[float] = []
+
+        def watch(i: object, out: TickOutput, w: object) -> None:
+            if out.phase in (Phase.DESCEND, Phase.COMMIT) and out.setpoint is not None:
+                yaws.append(out.setpoint.yaw_deg)
+
+        result = run_landing(base.model_copy(update={"controller": ctl}), seed=1, on_tick=watch)
+        return result.outcome, yaws
+
+    outcome, yaws = flown(True)
+    assert outcome == "landed" and yaws
+    off_path_deg = [abs((y + 90.0 - course_deg + 90.0) % 180.0 - 90.0) for y in yaws[len(yaws) // 2 :]]
+    assert max(off_path_deg) < 10.0  # the wide axis (yaw + 90°) along the course, either way
+    outcome, yaws = flown(False)
+    assert outcome == "landed" and max(yaws) - min(yaws) < 1e-9
+
+
+def test_a_non_finite_pad_velocity_never_turns_the_yaw_into_nan() -> None:
+    """Facing across the path reads the pad's velocity: a non-finite one holds the yaw."""
+    base = load_mission(ROOT / "missions/thesis_diagonal_2mps.yaml")
+    ctl = base.controller.model_copy(update={"yaw_wide_axis_along_path": True})
+    pipeline = LandingPipeline(base.model_copy(update={"controller": ctl}))
+    pipeline.fsm.phase = Phase.DESCEND
+    pipeline.yaw_sp_deg = 30.0
+    for bad in (math.nan, math.inf):
+        est = TargetEstimate(
+            position_ned_m=np.zeros(3),
+            velocity_ned_mps=np.array([bad, 1.0, 0.0]),
+            position_std_m=0.05,
+            velocity_std_mps=0.1,
+            age_s=0.0,
+            yaw_ned_deg=None,
+            velocity_std_at_fix_mps=0.1,
+        )
+        assert pipeline._yaw(0.05, None, est) == 30.0  # type: ignore[arg-type]
+    good = TargetEstimate(
+        position_ned_m=np.zeros(3),
+        velocity_ned_mps=np.array([0.0, 2.0, 0.0]),  # driving east: the wide axis along it is yaw 0 or 180
+        position_std_m=0.05,
+        velocity_std_mps=0.1,
+        age_s=0.0,
+        yaw_ned_deg=None,
+        velocity_std_at_fix_mps=0.1,
+    )
+    assert 0.0 < pipeline._yaw(0.05, None, good) < 30.0  # type: ignore[arg-type]  # turning, rate-limited

@@ -10,6 +10,10 @@ That lean is fitted, not measured tick by tick: feeding the current tilt back in
 closes a positive loop (more acceleration, more tilt, an aim further ahead, more acceleration).
 The fit is a slow least squares of tan(tilt) against the vehicle's own velocity, which is the
 drag of this airframe in this wind.  Pure: samples and time steps come in as arguments.
+
+The image is wider one way than the other (69° × 43° on the thesis camera), so which way the
+vehicle faces decides how much of that lean and of the pad's along-track errors it can take:
+:func:`wide_axis_heading_deg` says where the wide axis points on the airframe.
 """
 
 from __future__ import annotations
@@ -20,7 +24,34 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from lander.config import CameraConfig
+from lander.frames import CameraMount, wrap_angle_rad
+
 Vec = NDArray[np.float64]
+
+
+def wide_axis_heading_deg(camera: CameraConfig) -> float:
+    """Heading in the body frame (0: the nose, 90: right) of the image axis with the wider field
+    of view, from the intrinsics and the mount."""
+    intr = camera.intrinsics
+    wide_x = intr.width_px / intr.fx_px >= intr.height_px / intr.fy_px
+    mount = CameraMount.from_config(camera.mount.position_frd_m, camera.mount.tilt_rpy_deg)
+    axis_frd = mount.rot_frd_cam @ (np.array([1.0, 0.0, 0.0]) if wide_x else np.array([0.0, 1.0, 0.0]))
+    return math.degrees(math.atan2(float(axis_frd[1]), float(axis_frd[0])))
+
+
+def wide_axis_yaw_deg(course_deg: float, axis_heading_deg: float, current_yaw_deg: float) -> float:
+    """The vehicle yaw that lays the wide axis (at ``axis_heading_deg`` on the body) along
+    ``course_deg``: of the two that do (the axis has no front), the one nearer
+    ``current_yaw_deg``, wrapped to ±180°."""
+    yaw_deg = course_deg - axis_heading_deg
+    if abs(_wrap_deg(yaw_deg - current_yaw_deg)) > 90.0:
+        yaw_deg += 180.0
+    return _wrap_deg(yaw_deg)
+
+
+def _wrap_deg(angle_deg: float) -> float:
+    return math.degrees(wrap_angle_rad(math.radians(angle_deg)))
 
 
 @dataclass
