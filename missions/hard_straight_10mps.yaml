@@ -6,14 +6,21 @@ fsm:
   # footprint, too few for a velocity to chase; at 9 m it gives 11-14 (at 12 m the markers are
   # too small again: 1)
   search_altitude_m: 9.0
-  geofence_radius_m: 400.0  # at 10 m/s the chase covers ~200 m before touchdown
+  # the robot drives 900 m in the simulation's 90 s, and the chase, from the first pass through a
+  # pursuit climb and back down, lands 40-60 s in: 400-600 m out (at 400 m the geofence ended
+  # 14 of 20 flights; docs/results.md)
+  geofence_radius_m: 1000.0
   mission_timeout_s: 120.0
 estimator:
   accel_horizon_s: 0.5  # coast through the blind chase (as hard_straight_7mps)
 controller:
-  # at this speed the vehicle leans ~20° into the drag and its camera looks 2 m behind it:
+  # at this speed the vehicle leans ~27° into the model's drag and its camera looks behind it:
   # aim ahead of the pad by that, and hold back setpoint steps that would lean it out of view
   view_keeping: true
+  # the lean into drag at 10 m/s (about 27°) is past the image's narrow half-angle (21°) but within
+  # its wide one (35°): face across the path (25/40 against 20/40 facing along, p = 0.27; no
+  # flight ran out of retries losing the pad low)
+  yaw_wide_axis_along_path: true
   keep_in_view: true
   max_horizontal_speed_mps: 14.0  # the robot's speed plus room to close on it
 sim:
