@@ -649,6 +649,12 @@ class SearchConfig(_Model):
     pursuit_max_altitude_m: PositiveFloat = Field(
         15.0, description="that climb stops here (and 1 m under the geofence's ceiling), metres"
     )
+    pursuit_sweep_period_s: PositiveFloat | None = Field(
+        None,
+        description="while searching along a lost pad's predicted track, sweep across it with this "
+        "period, as far as the velocity's cross-track uncertainty (3σ) since the last fix reaches "
+        "beyond the footprint (at most max_radius_m), seconds; null flies the predicted track itself",
+    )
     max_radius_m: PositiveFloat = Field(
         30.0,
         description="the pattern stays this close to the waypoint (and inside the geofence), metres",

@@ -27,7 +27,7 @@ from lander.control.landing import (
     relative_lead_m,
 )
 from lander.control.pid import clamp
-from lander.control.search import SearchFollower, pattern_points
+from lander.control.search import SearchFollower, footprint_m, pattern_points, pursuit_sweep_offset_m
 from lander.control.view import LeanModel, ViewLimit, lean_of, wide_axis_heading_deg, wide_axis_yaw_deg
 from lander.estimation.dead_reckoning import DeadReckoning
 from lander.estimation.target import PositionHistory, TargetEstimate, TargetFilter, UpdateResult
@@ -440,7 +440,7 @@ class LandingPipeline:
             # A moving pad just lost: look for it where it should be now, not back at the waypoint.
             return PhaseTargets(
                 TargetKind.FOLLOW_PAD,
-                aim_ned_m=self._aim(est, height),
+                aim_ned_m=self._aim(est, height) + self._pursuit_sweep_ned_m(t, est),
                 hold_down_m=self._pursuit_d_m(t),
                 feedforward_weight=self._feedforward_weight(est),
             )
@@ -529,15 +529,23 @@ class LandingPipeline:
         """How much of the pad's estimated velocity to fly: by its confidence, except when the pad
         is out of view and chased on its prediction, where the estimate is the best there is
         (half-trusting it at 10 m/s falls behind for good)."""
-        weight = self.filter.feedforward_weight(est.velocity_std_at_fix_mps)
-        if self.fsm.phase in (Phase.LOST, Phase.SEARCH) and weight >= 0.5:
-            return 1.0
-        return weight
+        if self.fsm.phase in (Phase.LOST, Phase.SEARCH):
+            if self.filter.feedforward_weight(self._pursuit_velocity_std_mps(est)) >= 0.5:
+                return 1.0
+        return self.filter.feedforward_weight(est.velocity_std_at_fix_mps)
 
     def _pursuing(self, est: TargetEstimate) -> bool:
         moving = float(np.hypot(est.velocity_ned_mps[0], est.velocity_ned_mps[1])) > 0.3
-        known = self.filter.feedforward_weight(est.velocity_std_at_fix_mps) >= 0.5
+        known = self.filter.feedforward_weight(self._pursuit_velocity_std_mps(est)) >= 0.5
         return moving and known and est.age_s <= self.mission.fsm.search_pursuit_s
+
+    def _pursuit_velocity_std_mps(self, est: TargetEstimate) -> float:
+        """How well the pursuit knows the pad's velocity.  Sweeping, the best this track has had:
+        a glimpse of the pad far along its track is a fix that puts it right but leaves its
+        velocity unsure, and should not send the vehicle back to the waypoint."""
+        if self.mission.fsm.search.pursuit_sweep_period_s is None:
+            return est.velocity_std_at_fix_mps
+        return min(est.velocity_std_at_fix_mps, self.filter.track_velocity_std_mps)
 
     def _pursuit_d_m(self, t: float) -> float:
         """Altitude (down) while searching along the predicted track: climbing, so the footprint
@@ -546,6 +554,24 @@ class LandingPipeline:
         ceiling_m = min(f.search.pursuit_max_altitude_m, f.geofence_max_altitude_m - 1.0)
         climb_m = f.search.pursuit_climb_mps * self.fsm.time_in_phase_s(t)
         return -max(min(f.search_altitude_m + climb_m, ceiling_m), f.search_altitude_m)
+
+    def _pursuit_sweep_ned_m(self, t: float, est: TargetEstimate) -> Vec:
+        """Across the predicted track, where the pad may have drifted since its last fix
+        (control/search.py); nought without a sweep period or a course."""
+        f = self.mission.fsm
+        period_s = f.search.pursuit_sweep_period_s
+        vn, ve = float(est.velocity_ned_mps[0]), float(est.velocity_ned_mps[1])
+        speed = math.hypot(vn, ve)
+        if period_s is None or not (math.isfinite(speed) and speed > 0.0):
+            return np.zeros(3)
+        height_m = -self._pursuit_d_m(t)
+        half_m = 0.5 * min(footprint_m(self.mission.camera.intrinsics, height_m))
+        # the σ is of both horizontal axes together: one axis takes half its variance
+        cross_std = self._pursuit_velocity_std_mps(est) / math.sqrt(2.0)
+        offset = pursuit_sweep_offset_m(
+            self.fsm.time_in_phase_s(t), est.age_s, cross_std, half_m, period_s, f.search.max_radius_m
+        )
+        return np.array([-ve / speed * offset, vn / speed * offset, 0.0])
 
     def _hold_d(self, pos: Vec) -> float:
         if self.hold_d_m is None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -97,3 +99,25 @@ def test_a_long_prediction_coasts_at_the_velocity_reached_past_the_horizon() -> 
     assert carried_late.velocity_ned_mps[0] - late.velocity_ned_mps[0] > 0.2
     # the uncertainty grows the same either way: only the mean coasts
     assert late.position_std_m == pytest.approx(carried_late.position_std_m)
+
+
+def test_a_glimpse_after_a_long_chase_leaves_the_velocity_unsure_but_the_track_remembers_it() -> None:
+    """A pad followed for 1 s at 10 m/s, then out of view for 15 s, then one fix: the estimate's
+    velocity σ at that fix is far above what the track had (one fix moves the position, it does
+    not measure a velocity); the track's best σ is kept for the pursuit, and a new track forgets it."""
+    f = TargetFilter(EstimatorConfig(models=[MotionModel.SINGER]))
+    rng = np.random.default_rng(5)
+    for k in range(31):
+        t = k / 30
+        f.update(t, np.array([10.0 * t, 0.0, -0.3]) + rng.normal(0, 0.02, 3), np.eye(3) * 4e-4, 0.0)
+    followed = f.estimate(1.0)
+    assert followed is not None
+    assert f.track_velocity_std_mps == pytest.approx(followed.velocity_std_at_fix_mps)
+    assert f.track_velocity_std_mps < 0.5
+    f.update(16.0, np.array([160.0, 1.0, -0.3]), np.eye(3) * 4e-4, 0.0)
+    glimpsed = f.estimate(16.0)
+    assert glimpsed is not None
+    assert glimpsed.velocity_std_at_fix_mps > 5.0 * f.track_velocity_std_mps
+    assert f.track_velocity_std_mps == pytest.approx(followed.velocity_std_at_fix_mps)
+    f.reset()
+    assert f.track_velocity_std_mps == math.inf

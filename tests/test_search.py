@@ -9,8 +9,14 @@ from pathlib import Path
 
 import pytest
 
-from lander.config import IntrinsicsConfig, SearchConfig, SearchPattern, load_mission
-from lander.control.search import SearchFollower, footprint_m, pattern_points, track_spacing_m
+from lander.config import IntrinsicsConfig, MissionConfig, SearchConfig, SearchPattern, load_mission
+from lander.control.search import (
+    SearchFollower,
+    footprint_m,
+    pattern_points,
+    pursuit_sweep_offset_m,
+    track_spacing_m,
+)
 from lander.fsm import Phase
 from lander.pipeline import TickInputs, TickOutput
 from lander.sim.lockstep import run_landing
@@ -118,3 +124,59 @@ def test_thesis_pattern_none_never_leaves_the_waypoint() -> None:
     result = run_landing(mission.model_copy(update={"fsm": fsm}), seed=0)
     assert result.outcome == "aborted"
     assert result.transitions[-1].reason == "no pad found within the search time"
+
+
+def test_the_pursuit_sweeps_across_the_track_only_as_far_as_the_pad_can_have_drifted() -> None:
+    # σ 0.3 m/s across the track, a footprint 6 m to either side, an 8 s sweep
+    def offset(time_s: float, age_s: float) -> float:
+        return pursuit_sweep_offset_m(time_s, age_s, 0.3, 6.0, 8.0, 30.0)
+
+    # 3σ × 5 s = 4.5 m: the footprint still covers it, so the track itself is flown
+    assert offset(2.0, 5.0) == 0.0
+    # 3σ × 20 s = 18 m: 12 m beyond the footprint, right of the course a quarter period in, left
+    # three quarters in, back on the track each half period
+    assert offset(2.0, 20.0) == pytest.approx(12.0)
+    assert offset(6.0, 20.0) == pytest.approx(-12.0)
+    assert offset(4.0, 20.0) == pytest.approx(0.0, abs=1e-9)
+    # it widens with the age of the last fix
+    assert abs(offset(2.0, 25.0)) > abs(offset(2.0, 20.0))
+    # bounded: a poorly known velocity sweeps no farther than the cap, an unknown one not at all
+    assert pursuit_sweep_offset_m(2.0, 20.0, 3.0, 6.0, 8.0, 30.0) == pytest.approx(30.0)
+    assert pursuit_sweep_offset_m(2.0, 20.0, math.inf, 6.0, 8.0, 30.0) == 0.0
+    assert pursuit_sweep_offset_m(2.0, 20.0, math.nan, 6.0, 8.0, 30.0) == 0.0
+
+
+def test_a_fast_pad_lost_on_the_first_pass_is_found_by_sweeping_across_its_predicted_track() -> None:
+    """10 m/s, seed 4: the first pass leaves the pad's velocity 0.4 m/s off across its path, so
+    after 15 s of chase its prediction is 7 m to the side.  Sweeping across the predicted track
+    finds it and lands; flying the predicted track itself never sees it again."""
+    mission = load_mission(ROOT / "missions/hard_straight_10mps.yaml")
+    assert mission.fsm.search.pursuit_sweep_period_s is not None
+    search = mission.fsm.search.model_copy(update={"pursuit_sweep_period_s": None})
+    straight = mission.model_copy(update={"fsm": mission.fsm.model_copy(update={"search": search})})
+
+    def fly(m: MissionConfig) -> tuple[str, float | None, list[float]]:
+        cross_m: list[float] = []  # the vehicle's offset across the pad's predicted track, right +
+
+        def watch(inp: TickInputs, out: TickOutput, world: World) -> None:
+            est = out.record.estimate
+            nav = out.record.dead_reckoned_ned_m  # the frame the pad is placed in
+            pursuing = est is not None and 5.0 < est.age_s < m.fsm.search_pursuit_s
+            if out.phase is Phase.SEARCH and pursuing and est is not None and nav is not None:
+                vn, ve = float(est.velocity_ned_mps[0]), float(est.velocity_ned_mps[1])
+                north_m = nav[0] - float(est.position_ned_m[0])
+                east_m = nav[1] - float(est.position_ned_m[1])
+                cross_m.append((east_m * vn - north_m * ve) / math.hypot(vn, ve))
+
+        result = run_landing(m, seed=4, on_tick=watch)
+        return result.outcome, result.touchdown_error_m, cross_m
+
+    outcome, error_m, swept_m = fly(mission)
+    assert outcome == "landed"
+    assert error_m is not None and error_m < 0.2
+    outcome, _, along_m = fly(straight)
+    assert outcome == "aborted"
+    # while pursuing, it flew to both sides of the predicted track (measured: -2.5 to +1.9 m),
+    # not along it (-0.6 to +0.1 m)
+    assert max(swept_m) > 1.0 and min(swept_m) < -1.0
+    assert max(swept_m) - min(swept_m) > 2.0 * (max(along_m) - min(along_m))

@@ -4,7 +4,9 @@ The pattern is sized from the camera's ground footprint at the search altitude: 
 tracks are one footprint apart, less the configured overlap (the short side of the footprint, so
 the spacing holds whatever the heading).  It stays inside ``max_radius_m`` of the waypoint and
 inside the geofence (points beyond are pulled onto the boundary), and repeats when it ends; the
-search time limit is the state machine's.  Pure: positions and times come in as arguments.
+search time limit is the state machine's.  A lost moving pad is first searched along its
+predicted track; :func:`pursuit_sweep_offset_m` sweeps across that track as far as the
+uncertainty of the pad's velocity lets it drift.  Pure: positions and times come in as arguments.
 """
 
 from __future__ import annotations
@@ -25,6 +27,25 @@ def footprint_m(intrinsics: IntrinsicsConfig, height_m: float) -> tuple[float, f
 
 def track_spacing_m(cfg: SearchConfig, intrinsics: IntrinsicsConfig, height_m: float) -> float:
     return max(min(footprint_m(intrinsics, height_m)) * (1.0 - cfg.track_overlap), 0.5)
+
+
+def pursuit_sweep_offset_m(
+    time_in_search_s: float,
+    age_s: float,
+    cross_velocity_std_mps: float,
+    footprint_half_m: float,
+    period_s: float,
+    max_offset_m: float,
+) -> float:
+    """Signed offset across a lost pad's predicted track (right of its course positive) while
+    searching along it: a sine of ``period_s`` whose amplitude is how far the pad may have drifted
+    across the track since its last fix (3σ of the cross-track velocity × the age) beyond what
+    the footprint's half-width already covers, at most ``max_offset_m``; nought until it does."""
+    amplitude_m = max(3.0 * cross_velocity_std_mps * max(age_s, 0.0) - footprint_half_m, 0.0)
+    if not math.isfinite(amplitude_m):
+        return 0.0
+    amplitude_m = min(amplitude_m, max_offset_m)
+    return amplitude_m * math.sin(2.0 * math.pi * time_in_search_s / period_s)
 
 
 def _expanding_square(spacing_m: float, radius_m: float) -> list[Point]:

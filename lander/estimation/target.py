@@ -103,12 +103,16 @@ class TargetFilter:
         self.time_s = 0.0
         self.rejects_in_row = 0
         self._yaw_rad: float | None = None
+        # the best the pad's velocity has been known in this track (σ at a fix): a single fix
+        # after a long chase out of view corrects the position but leaves the velocity unsure
+        self.track_velocity_std_mps = math.inf
 
     def reset(self) -> None:
         self.x = None
         self.xs, self.ps = [], []
         self.rejects_in_row = 0
         self._yaw_rad = None
+        self.track_velocity_std_mps = math.inf
 
     def _switching(self, dt: float) -> NDArray[np.float64]:
         """Π[i, j]: probability of being in model j now having been in model i ``dt`` ago."""
@@ -220,6 +224,8 @@ class TargetFilter:
         self.x, self.p = self._combine(self.mu, updated)
         self.time_s = capture_time_s
         self.rejects_in_row = 0
+        velocity_std = math.sqrt(max(self.p[3, 3] + self.p[4, 4], 0.0))
+        self.track_velocity_std_mps = min(self.track_velocity_std_mps, velocity_std)
         self._update_yaw(yaw_ned_deg)
         return UpdateResult(True, False, d2)
 
@@ -246,6 +252,7 @@ class TargetFilter:
         self.time_s = time_s
         self.rejects_in_row = 0
         self._yaw_rad = None
+        self.track_velocity_std_mps = math.inf
         self._update_yaw(yaw_ned_deg)
         return UpdateResult(True, reset, d2)
 
