@@ -11,6 +11,13 @@ fsm:
   # 14 of 20 flights; docs/results.md)
   geofence_radius_m: 1000.0
   mission_timeout_s: 120.0
+  # a pad lost on the first pass is chased from 15 m behind at about 1 m/s of closing speed: 15 s
+  # of pursuit end before the vehicle is over it again
+  search_pursuit_s: 25.0
+  search:
+    # the first pass's few fixes leave the pad's velocity ~0.3 m/s (1σ) unsure across its path:
+    # 7 m to the side after 20 s, past the footprint at 15 m; sweep across the predicted track
+    pursuit_sweep_period_s: 8.0
 estimator:
   accel_horizon_s: 0.5  # coast through the blind chase (as hard_straight_7mps)
 controller:
