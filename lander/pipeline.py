@@ -529,9 +529,9 @@ class LandingPipeline:
         """How much of the pad's estimated velocity to fly: by its confidence, except when the pad
         is out of view and chased on its prediction, where the estimate is the best there is
         (half-trusting it at 10 m/s falls behind for good)."""
-        if self.fsm.phase in (Phase.LOST, Phase.SEARCH):
-            if self.filter.feedforward_weight(self._pursuit_velocity_std_mps(est)) >= 0.5:
-                return 1.0
+        chased = self.fsm.phase in (Phase.LOST, Phase.SEARCH)
+        if chased and self.filter.feedforward_weight(self._pursuit_velocity_std_mps(est)) >= 0.5:
+            return 1.0
         return self.filter.feedforward_weight(est.velocity_std_at_fix_mps)
 
     def _pursuing(self, est: TargetEstimate) -> bool:
