@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import secrets
 import shutil
 import signal
 import socket
@@ -138,18 +139,25 @@ def ray_cluster() -> Iterator[str]:
     with socket.socket() as probe:  # a TCP port nothing holds (Ray's GCS)
         probe.bind(("127.0.0.1", 0))
         port = probe.getsockname()[1]
-    env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0"}
-    subprocess.run(
+    # Ray 2.61 starts every cluster with token authentication: the cluster and this driver share
+    # a token of their own (older Ray ignores these), so no user's ~/.ray/auth_token is touched
+    auth = {"RAY_AUTH_MODE": "token", "RAY_AUTH_TOKEN": secrets.token_hex(32)}
+    env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0", **auth}
+    started = subprocess.run(
         [str(ray_bin), "start", "--head", f"--port={port}", "--num-cpus=2", "--include-dashboard=false"],
-        check=True,
         capture_output=True,
+        text=True,
         env=env,
         timeout=120,
     )
-    try:
-        yield f"127.0.0.1:{port}"
-    finally:
-        subprocess.run([str(ray_bin), "stop", "--force"], capture_output=True, env=env, timeout=120)
+    assert started.returncode == 0, f"ray start failed:\n{started.stdout}\n{started.stderr}"
+    with pytest.MonkeyPatch.context() as mp:
+        for key, value in auth.items():
+            mp.setenv(key, value)
+        try:
+            yield f"127.0.0.1:{port}"
+        finally:
+            subprocess.run([str(ray_bin), "stop", "--force"], capture_output=True, env=env, timeout=120)
 
 
 def test_ray_gives_the_same_runs_as_local(small: tuple[Path, Path], ray_cluster: str, tmp_path: Path) -> None:
