@@ -653,7 +653,9 @@ class SearchConfig(_Model):
         None,
         description="while searching along a lost pad's predicted track, sweep across it with this "
         "period, as far as the velocity's cross-track uncertainty (3σ) since the last fix reaches "
-        "beyond the footprint (at most max_radius_m), seconds; null flies the predicted track itself",
+        "beyond the footprint (at most max_radius_m), seconds; while sweeping, the pursuit judges the "
+        "velocity by the best this track has had (a glimpse does not end it); null flies the predicted "
+        "track itself",
     )
     max_radius_m: PositiveFloat = Field(
         30.0,
