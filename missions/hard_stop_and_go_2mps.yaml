@@ -3,6 +3,13 @@ name: hard_stop_and_go_2mps
 pad: pads/thesis.yaml
 fsm:
   search_altitude_m: 6.0
+# A robot that brakes and starts: the estimate must follow a change of acceleration within the
+# 0.3 s of a brake the camera still sees (jerk 1.5 -> 5 m/s³), and then needs a shorter lead
+# (1.2 -> 0.8 s): 12/20 -> 20/20 on seeds 0-19, 14/40 -> 34/40 on seeds 20-59 (docs/results.md)
+estimator:
+  process_jerk_std_mps3: 5.0
+controller:
+  accel_feedforward_s: 0.8
 sim:
   seed: 0
   uav:
