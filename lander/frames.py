@@ -139,6 +139,11 @@ def wrap_angle_rad(angle_rad: float) -> float:
     return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
 
 
+def wrap_angle_deg(angle_deg: float) -> float:
+    """Wrap to [-180°, 180°)."""
+    return math.degrees(wrap_angle_rad(math.radians(angle_deg)))
+
+
 @dataclass(frozen=True, slots=True)
 class Attitude:
     """Vehicle attitude: body FRD relative to NED, radians."""

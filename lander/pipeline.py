@@ -31,7 +31,7 @@ from lander.control.search import SearchFollower, footprint_m, pattern_points, p
 from lander.control.view import LeanModel, ViewLimit, lean_of, wide_axis_heading_deg, wide_axis_yaw_deg
 from lander.estimation.dead_reckoning import DeadReckoning
 from lander.estimation.target import PositionHistory, TargetEstimate, TargetFilter, UpdateResult
-from lander.frames import rot_from_rpy, wrap_angle_rad
+from lander.frames import rot_from_rpy, wrap_angle_deg
 from lander.fsm import AIRBORNE, Event, Guards, Observations, Phase, StateMachine, Transition
 from lander.perception.frame import FrameResult
 from lander.telemetry import Command, FlightMode, LandedState, LandingTarget, Setpoint, TargetFrame, Telemetry
@@ -327,9 +327,9 @@ class LandingPipeline:
             across_deg = self._wide_axis_yaw_deg(est, current)
             target_deg = across_deg if across_deg is not None else target_deg
         if target_deg is not None and math.isfinite(target_deg):
-            err = math.degrees(wrap_angle_rad(math.radians(target_deg - current)))
+            err = wrap_angle_deg(target_deg - current)
             rate = clamp(c.yaw_kp_per_s * err, -c.max_yaw_rate_deg_s, c.max_yaw_rate_deg_s)
-            current = math.degrees(wrap_angle_rad(math.radians(current + rate * dt)))
+            current = wrap_angle_deg(current + rate * dt)
         self.yaw_sp_deg = current
         return current
 

@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lander.config import CameraConfig
-from lander.frames import CameraMount, wrap_angle_rad
+from lander.frames import CameraMount, wrap_angle_deg
 
 Vec = NDArray[np.float64]
 
@@ -45,13 +45,9 @@ def wide_axis_yaw_deg(course_deg: float, axis_heading_deg: float, current_yaw_de
     ``course_deg``: of the two that do (the axis has no front), the one nearer
     ``current_yaw_deg``, wrapped to ±180°."""
     yaw_deg = course_deg - axis_heading_deg
-    if abs(_wrap_deg(yaw_deg - current_yaw_deg)) > 90.0:
+    if abs(wrap_angle_deg(yaw_deg - current_yaw_deg)) > 90.0:
         yaw_deg += 180.0
-    return _wrap_deg(yaw_deg)
-
-
-def _wrap_deg(angle_deg: float) -> float:
-    return math.degrees(wrap_angle_rad(math.radians(angle_deg)))
+    return wrap_angle_deg(yaw_deg)
 
 
 @dataclass

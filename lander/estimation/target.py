@@ -224,8 +224,7 @@ class TargetFilter:
         self.x, self.p = self._combine(self.mu, updated)
         self.time_s = capture_time_s
         self.rejects_in_row = 0
-        velocity_std = math.sqrt(max(self.p[3, 3] + self.p[4, 4], 0.0))
-        self.track_velocity_std_mps = min(self.track_velocity_std_mps, velocity_std)
+        self.track_velocity_std_mps = min(self.track_velocity_std_mps, _horizontal_velocity_std(self.p))
         self._update_yaw(yaw_ned_deg)
         return UpdateResult(True, False, d2)
 
@@ -279,10 +278,15 @@ class TargetFilter:
             velocity_ned_mps=x[3:6],
             acceleration_ned_mps2=x[6:9],
             position_std_m=float(math.sqrt(max(np.trace(p[:3, :3]), 0.0))),
-            velocity_std_mps=float(math.sqrt(max(p[3, 3] + p[4, 4], 0.0))),
+            velocity_std_mps=_horizontal_velocity_std(p),
             age_s=time_s - self.time_s,
             yaw_ned_deg=None if self._yaw_rad is None else math.degrees(self._yaw_rad),
             covariance=p,
-            velocity_std_at_fix_mps=float(math.sqrt(max(self.p[3, 3] + self.p[4, 4], 0.0))),
+            velocity_std_at_fix_mps=_horizontal_velocity_std(self.p),
             model_probabilities=dict(zip(self.models, (float(v) for v in c), strict=True)),
         )
+
+
+def _horizontal_velocity_std(p: NDArray[np.float64]) -> float:
+    """σ of the horizontal velocity, both axes together, from the 9×9 covariance."""
+    return float(math.sqrt(max(p[3, 3] + p[4, 4], 0.0)))
