@@ -870,6 +870,19 @@ class SimTelemetryConfig(_Model):
     position_correction_time_constant_s: PositiveFloat = Field(
         1.5, description="the velocity error integrates into the position estimate, pulled back this fast, s"
     )
+    # After contact the estimator recovers from the impact: PX4 v1.17 SIH's EKF2, resting on the
+    # ground, reported a descent of up to 0.25-0.38 m/s (growing from about 0.1 at contact) while its
+    # position sank 0.04-0.11 m/s (9 flights of the 1 m/s SITL test, docs/results.md); its land
+    # detector refused the disarm meanwhile.
+    contact_velocity_error_growth_mps2: NonNegFloat = Field(
+        0.06,
+        description="on the ground after a landing: the reported vertical velocity's error (down "
+        "positive) grows this fast from contact, m/s²",
+    )
+    contact_velocity_error_max_mps: NonNegFloat = Field(0.35, description="up to this, m/s")
+    contact_position_sink_mps: NonNegFloat = Field(
+        0.08, description="and the reported position sinks this fast while the vehicle rests, m/s"
+    )
 
 
 class SimFaultsConfig(_Model):

@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 from lander.config import AbortAction, MissionConfig
 from lander.control import make_controller
 from lander.control.base import Controller, ControlOutput, PhaseTargets, TargetKind, VehicleState
-from lander.control.contact import ContactDetector
+from lander.control.contact import ContactDetector, SinkRate
 from lander.control.delegate import landing_target
 from lander.control.landing import (
     DescentGate,
@@ -92,6 +92,7 @@ class LandingPipeline:
         self.dead_reckoning = DeadReckoning()
         self.controller: Controller = make_controller(mission.controller)
         self.contact = ContactDetector()
+        self.roof_sink = SinkRate()  # on the roof: the position's own sink rate, not the EKF's velocity
         self.fsm = StateMachine(Guards(mission.fsm, mission.controller), entered_s=start_time_s)
         self.start_time_s = start_time_s
         self.last_time_s: float | None = None
@@ -315,6 +316,7 @@ class LandingPipeline:
             self.climb_target_d_m = -self.mission.fsm.search_altitude_m
         if tr.target is Phase.TOUCHDOWN:
             self.touchdown_d_m = float(pos[2])
+            self.roof_sink.reset()
 
     def _yaw(self, dt: float, tel: Telemetry, est: TargetEstimate | None) -> float:
         c = self.mission.controller
@@ -380,7 +382,7 @@ class LandingPipeline:
             return Setpoint(out.velocity_ned_mps, yaw), Command.NONE, None
         command = Command.NONE
         if phase in (Phase.TOUCHDOWN, Phase.DISARM):
-            command = self._on_the_roof_command(t, phase, tel, pos, vel)
+            command = self._on_the_roof_command(t, phase, tel, pos)
             if m.controller.mode == "delegate":
                 return None, command, None  # the autopilot's landing has it: disarm only, no setpoint
         targets = self._targets(t, phase, pos, nav, vel, tel, est, height, err_h)
@@ -392,18 +394,21 @@ class LandingPipeline:
         """The autopilot reports its own landing: landing (PX4: a landing setpoint) or on the ground."""
         return tel.landed_state in (LandedState.LANDING, LandedState.ON_GROUND)
 
-    def _on_the_roof_command(self, t: float, phase: Phase, tel: Telemetry, pos: Vec, vel: Vec) -> Command:
+    def _on_the_roof_command(self, t: float, phase: Phase, tel: Telemetry, pos: Vec) -> Command:
         f = self.mission.fsm
+        sink_mps = self.roof_sink.step(t, float(pos[2]))
         if phase is not Phase.DISARM:
             return Command.NONE
         risen = self._risen_m(pos)
-        # pressing down, not sinking, and still where it touched down (delegated: with the
-        # autopilot landing, not holding a height): a forced disarm in the air drops the vehicle,
-        # so a hover that only looked like a touchdown never gets one
+        # pressing down, its position not sinking, and not climbed away (delegated: with the
+        # autopilot landing, not holding a height): a forced disarm in the air drops the vehicle, so
+        # a hover that only looked like a touchdown never gets one.  The position's rate, not the
+        # reported velocity: PX4's EKF2 reads a descent for seconds after contact (SinkRate).
         supported = (
-            abs(float(vel[2])) <= _SUPPORTED_MAX_VERTICAL_MPS
+            sink_mps is not None
+            and abs(sink_mps) <= _SUPPORTED_MAX_VERTICAL_MPS
             and risen is not None
-            and abs(risen) <= f.guards.lift_off_m
+            and risen <= f.guards.lift_off_m
             and (self.mission.controller.mode != "delegate" or self._autopilot_landing(tel))
         )
         force_after = f.force_disarm_after_s

@@ -9,6 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lander.config import CameraConfig, ControllerConfig, EstimatorConfig, MountConfig
+from lander.control.contact import SinkRate
 from lander.control.landing import LandingController, final_descent_speed_mps, final_descent_time_s
 from lander.control.view import wide_axis_heading_deg, wide_axis_yaw_deg
 from lander.estimation.target import TargetFilter
@@ -181,3 +182,16 @@ def test_the_wide_axis_of_the_image_and_the_yaw_that_lays_it_along_a_path() -> N
     assert wide_axis_yaw_deg(0.0, 90.0, current_yaw_deg=170.0) == pytest.approx(90.0)
     assert wide_axis_yaw_deg(45.0, 90.0, current_yaw_deg=-30.0) == pytest.approx(-45.0)
     assert wide_axis_yaw_deg(-170.0, 90.0, current_yaw_deg=100.0) == pytest.approx(100.0)
+
+
+def test_the_sink_rate_is_the_positions_own_over_its_window() -> None:
+    """On the pad, the rate comes from the position, whatever the estimate's velocity says; none
+    until a whole window has been seen, and a reset starts the window again."""
+    rate = SinkRate(window_s=1.0)
+    out = [rate.step(0.02 * i, 0.06 * 0.02 * i) for i in range(101)]  # sinking 0.06 m/s
+    assert all(r is None for r in out[:50])
+    assert out[-1] == pytest.approx(0.06, abs=1e-9)
+    flying = [rate.step(2.0 + 0.02 * i, 2.0 * 0.06 + 0.3 * 0.02 * i) for i in range(100)]
+    assert flying[-1] == pytest.approx(0.3, abs=1e-9)  # truly descending at the push: 0.3 m/s
+    rate.reset()
+    assert rate.step(10.0, 0.0) is None and rate.step(10.5, 0.0) is None

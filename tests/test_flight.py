@@ -412,3 +412,23 @@ def test_a_disarm_refused_on_the_pad_is_forced_and_the_flight_lands() -> None:
     assert _phases(summary)[-2:] == ["disarm", "done"]
     events = [e.text for e in _fake(flight).px4.events]
     assert "disarm denied: not landed" in events and "disarmed" in events
+
+
+def test_an_estimate_that_reads_a_descent_on_the_pad_does_not_block_the_forced_disarm() -> None:
+    """PX4 SIH's EKF2, on the ground after a landing, read a descent growing to 0.35 m/s while its
+    position sank 0.06 m/s and its land detector refused the disarm (CI, stop 23).  The forced
+    disarm judges the position's sink rate, so the flight still ends in lander's own disarm."""
+    base = _mission("sim-stationary.yaml", disarm_timeout_s=8.0)
+    assert base.sim is not None and base.fsm.force_disarm_after_s == 3.0
+    autopilot = base.sim.autopilot.model_copy(update={"land_detect_delay_s": 1e4})
+    telemetry = base.sim.telemetry.model_copy(
+        update={"contact_velocity_error_growth_mps2": 0.1, "contact_velocity_error_max_mps": 0.35}
+    )
+    sim = base.sim.model_copy(update={"autopilot": autopilot, "telemetry": telemetry})
+    flight = build_flight(base.model_copy(update={"sim": sim}))
+    summary = asyncio.run(_fly(flight))
+    assert summary.outcome == "landed", summary.lines()
+    assert _phases(summary)[-2:] == ["disarm", "done"]
+    assert not any(t["event"] == "disarm_timeout" for t in summary.transitions)
+    # the estimate did read a descent on the pad, to the end
+    assert _fake(flight).px4.telemetry_state.velocity_ned_mps[2] > 0.25

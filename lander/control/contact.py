@@ -8,6 +8,7 @@ and disarms as soon as the autopilot allows.
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 
@@ -44,3 +45,31 @@ class ContactDetector:
         if self._since_s is None:
             self._since_s = time_s
         return time_s - self._since_s >= c.confirm_s
+
+
+class SinkRate:
+    """How fast the estimated position sinks (down positive, m/s), averaged over a trailing window.
+
+    On the pad, the autopilot's estimator can report a descent that its own position does not make:
+    PX4 SIH's EKF2 after contact read 0.1-0.4 m/s down for over 10 s while its position sank
+    0.05-0.06 m/s (docs/results.md).  A vehicle truly flying down at the on-the-roof push moves its
+    position as fast as its velocity says, so the position's rate tells the two apart.
+    """
+
+    def __init__(self, window_s: float = 1.0) -> None:
+        self.window_s = window_s
+        self._samples: deque[tuple[float, float]] = deque()
+
+    def reset(self) -> None:
+        self._samples.clear()
+
+    def step(self, time_s: float, down_m: float) -> float | None:
+        """The mean rate over the last ``window_s``; None until that much has been seen."""
+        s = self._samples
+        s.append((time_s, down_m))
+        while len(s) > 2 and time_s - s[1][0] >= self.window_s:
+            s.popleft()  # keep the newest sample that is at least a window old
+        t0, d0 = s[0]
+        if time_s - t0 < self.window_s:
+            return None
+        return (down_m - d0) / (time_s - t0)

@@ -127,6 +127,13 @@ class World:
         if self.on_ground_since_s is None:
             self.on_ground_since_s = self.time_s
 
+    def _resting_after_landing_s(self) -> float | None:
+        """How long the vehicle has rested since it landed (None: flying, or not yet taken off)."""
+        since = self.on_ground_since_s
+        if self.touchdown is None or not self.quad.state.on_ground or since is None:
+            return None
+        return self.time_s - since
+
     def land_detected(self) -> bool:
         """The autopilot's land detector: on the ground, for its delay (the one model of it, for
         the lockstep runner and the fake autopilot alike)."""
@@ -149,6 +156,11 @@ class World:
         )
         vel = q.velocity_ned_mps + self.estimator_velocity_error()
         vel = vel + t.velocity_noise_mps * self.rng.standard_normal(3)
+        resting_s = self._resting_after_landing_s()
+        if resting_s is not None:
+            # the estimator recovering from the impact (config: SimTelemetryConfig)
+            vel[2] += min(t.contact_velocity_error_growth_mps2 * resting_s, t.contact_velocity_error_max_mps)
+            pos[2] += t.contact_position_sink_mps * resting_s
         roll, pitch = q.tilt()
         noise = np.radians(t.attitude_noise_deg) * self.rng.standard_normal(3)
         return Telemetry(

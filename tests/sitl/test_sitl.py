@@ -73,7 +73,7 @@ def test_px4_lands_on_a_robot_driving_at_one_metre_per_second(px4: SitlInstall, 
     _landed_on_the_pad(summary, tmp_path)
     phases = [t["to"] for t in summary["transitions"]]
     # our own contact detection, not PX4's land detector seconds later, ended the descent
-    assert "touchdown" in phases and phases[-1] == "done"
+    assert "touchdown" in phases and phases[-1] == "done", _describe(summary, tmp_path)
 
 
 def _px4_hold_from_a_ground_station(autopilot: SitlAutopilot, lander_log: Path) -> None:
