@@ -615,6 +615,15 @@ class GuardConfig(_Model):
         description="after touchdown, climbing this far above where it touched down means the vehicle "
         "is flying: no disarm, go around (delegate mode: back to the autopilot's landing), m",
     )
+    resting_max_sink_mps: PositiveFloat = Field(
+        0.15,
+        description="on the roof, a position estimate that sinks or climbs slower than this is resting "
+        "(a forced disarm may follow); the reported velocity is not used: PX4's EKF2 reads a descent "
+        "for seconds after contact, m/s",
+    )
+    resting_window_s: PositiveFloat = Field(
+        1.0, description="that rate is the mean over this trailing window, seconds"
+    )
 
 
 class SearchPattern(StrEnum):

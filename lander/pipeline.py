@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 from lander.config import AbortAction, MissionConfig
 from lander.control import make_controller
 from lander.control.base import Controller, ControlOutput, PhaseTargets, TargetKind, VehicleState
-from lander.control.contact import ContactDetector, SinkRate
+from lander.control.contact import ContactDetector, OnTheRoof
 from lander.control.delegate import landing_target
 from lander.control.landing import (
     DescentGate,
@@ -39,7 +39,6 @@ from lander.telemetry import Command, FlightMode, LandedState, LandingTarget, Se
 Vec = NDArray[np.float64]
 
 _TOUCHDOWN_PUSH_MPS = 0.3
-_SUPPORTED_MAX_VERTICAL_MPS = 0.15
 
 
 @dataclass(frozen=True, slots=True)
@@ -92,14 +91,14 @@ class LandingPipeline:
         self.dead_reckoning = DeadReckoning()
         self.controller: Controller = make_controller(mission.controller)
         self.contact = ContactDetector()
-        self.roof_sink = SinkRate()  # on the roof: the position's own sink rate, not the EKF's velocity
+        g = mission.fsm.guards
+        self.roof = OnTheRoof(g.lift_off_m, g.resting_max_sink_mps, g.resting_window_s)
         self.fsm = StateMachine(Guards(mission.fsm, mission.controller), entered_s=start_time_s)
         self.start_time_s = start_time_s
         self.last_time_s: float | None = None
         self.home_ned_m: Vec | None = None
         self.hold_d_m: float | None = None
         self.climb_target_d_m: float | None = None
-        self.touchdown_d_m: float | None = None  # where it touched down (the autopilot's down), on the roof
         self.yaw_sp_deg: float | None = None
         self.last_fix_capture_s: float | None = None
         self.last_fix_ned_m: Vec | None = None  # the last accepted fix, placed in the dead-reckoned frame
@@ -284,10 +283,10 @@ class LandingPipeline:
         return obs, height, err_h, miss
 
     def _risen_m(self, pos: Vec) -> float | None:
-        """On the roof: how far the vehicle has climbed since it touched down (down is positive)."""
-        if self.fsm.phase not in (Phase.TOUCHDOWN, Phase.DISARM) or self.touchdown_d_m is None:
+        """On the roof: how far the vehicle has climbed since it touched down."""
+        if self.fsm.phase not in (Phase.TOUCHDOWN, Phase.DISARM):
             return None
-        return self.touchdown_d_m - float(pos[2])
+        return self.roof.risen_m(float(pos[2]))
 
     def _pilot_has_it(self, tel: Telemetry) -> bool:
         """The flight mode says someone else has the vehicle: out of offboard after lander had it, or,
@@ -315,8 +314,7 @@ class LandingPipeline:
         if tr.target is Phase.REACQUIRE:
             self.climb_target_d_m = -self.mission.fsm.search_altitude_m
         if tr.target is Phase.TOUCHDOWN:
-            self.touchdown_d_m = float(pos[2])
-            self.roof_sink.reset()
+            self.roof.touched_down(float(pos[2]))
 
     def _yaw(self, dt: float, tel: Telemetry, est: TargetEstimate | None) -> float:
         c = self.mission.controller
@@ -396,20 +394,12 @@ class LandingPipeline:
 
     def _on_the_roof_command(self, t: float, phase: Phase, tel: Telemetry, pos: Vec) -> Command:
         f = self.mission.fsm
-        sink_mps = self.roof_sink.step(t, float(pos[2]))
+        self.roof.step(t, float(pos[2]))
         if phase is not Phase.DISARM:
             return Command.NONE
-        risen = self._risen_m(pos)
-        # pressing down, its position not sinking, and not climbed away (delegated: with the
-        # autopilot landing, not holding a height): a forced disarm in the air drops the vehicle, so
-        # a hover that only looked like a touchdown never gets one.  The position's rate, not the
-        # reported velocity: PX4's EKF2 reads a descent for seconds after contact (SinkRate).
-        supported = (
-            sink_mps is not None
-            and abs(sink_mps) <= _SUPPORTED_MAX_VERTICAL_MPS
-            and risen is not None
-            and risen <= f.guards.lift_off_m
-            and (self.mission.controller.mode != "delegate" or self._autopilot_landing(tel))
+        # resting on the roof (delegated: with the autopilot landing, not holding a height)
+        supported = self.roof.resting(float(pos[2])) and (
+            self.mission.controller.mode != "delegate" or self._autopilot_landing(tel)
         )
         force_after = f.force_disarm_after_s
         waited = force_after is not None and self.fsm.time_in_phase_s(t) >= force_after

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lander.config import CameraConfig, ControllerConfig, EstimatorConfig, MountConfig
-from lander.control.contact import SinkRate
+from lander.control.contact import OnTheRoof, SinkRate
 from lander.control.landing import LandingController, final_descent_speed_mps, final_descent_time_s
 from lander.control.view import wide_axis_heading_deg, wide_axis_yaw_deg
 from lander.estimation.target import TargetFilter
@@ -195,3 +195,24 @@ def test_the_sink_rate_is_the_positions_own_over_its_window() -> None:
     assert flying[-1] == pytest.approx(0.3, abs=1e-9)  # truly descending at the push: 0.3 m/s
     rate.reset()
     assert rate.step(10.0, 0.0) is None and rate.step(10.5, 0.0) is None
+
+
+def test_on_the_roof_only_a_steady_position_is_resting() -> None:
+    """Resting (a forced disarm may follow) needs a whole window of a steady position; a vehicle
+    truly flying down at the push, or one that climbed off the roof, is not resting."""
+    roof = OnTheRoof(lift_off_m=0.3, max_sink_mps=0.15, window_s=1.0)
+    assert roof.risen_m(-1.0) is None and not roof.resting(-1.0)
+    roof.touched_down(-1.0)
+    for i in range(30):  # 0.6 s: not a whole window yet
+        roof.step(0.02 * i, -1.0)
+    assert not roof.resting(-1.0)
+    for i in range(30, 80):  # sinking 0.08 m/s, as PX4's EKF2 did resting on the ground
+        roof.step(0.02 * i, -1.0 + 0.08 * 0.02 * (i - 30))
+    assert roof.resting(-1.0 + 0.08)
+    for i in range(80, 140):  # then truly descending at 0.3 m/s
+        roof.step(0.02 * i, -0.92 + 0.3 * 0.02 * (i - 80))
+    assert not roof.resting(-0.92 + 0.3 * 1.18)
+    roof.touched_down(-1.0)
+    for i in range(60):
+        roof.step(5.0 + 0.02 * i, -1.4)  # steady, but 0.4 m above where it touched down
+    assert roof.risen_m(-1.4) == pytest.approx(0.4) and not roof.resting(-1.4)

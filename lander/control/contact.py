@@ -1,4 +1,5 @@
-"""First ground contact, seen from the vehicle's side: commanded down, yet no longer descending.
+"""Ground contact, seen from the vehicle's side: the first contact (commanded down, yet no longer
+descending), and afterwards whether the vehicle rests on the roof or has climbed away.
 
 The autopilot's land detector is seconds late (PX4 SITL: 1.5-5.5 s after contact) and, on a
 moving roof or while the vehicle is commanded to tilt, may never trigger at all (ArduPilot).
@@ -73,3 +74,39 @@ class SinkRate:
         if time_s - t0 < self.window_s:
             return None
         return (down_m - d0) / (time_s - t0)
+
+
+class OnTheRoof:
+    """After touchdown: how far the vehicle has climbed from where it touched down, and whether
+    it rests there (pressing down, its position steady): only then is a forced disarm safe, since
+    one in the air drops the vehicle, and a hover that looked like a touchdown must never get one."""
+
+    def __init__(self, lift_off_m: float, max_sink_mps: float, window_s: float) -> None:
+        self.lift_off_m = lift_off_m
+        self.max_sink_mps = max_sink_mps
+        self.touchdown_d_m: float | None = None  # the autopilot's down where it touched down
+        self._sink = SinkRate(window_s)
+        self._sink_mps: float | None = None
+
+    def touched_down(self, down_m: float) -> None:
+        self.touchdown_d_m = down_m
+        self._sink.reset()
+        self._sink_mps = None
+
+    def risen_m(self, down_m: float) -> float | None:
+        """Climbed since touchdown (m, up positive); None before any touchdown."""
+        return None if self.touchdown_d_m is None else self.touchdown_d_m - down_m
+
+    def step(self, time_s: float, down_m: float) -> None:
+        """Fed every tick on the roof."""
+        self._sink_mps = self._sink.step(time_s, down_m)
+
+    def resting(self, down_m: float) -> bool:
+        risen = self.risen_m(down_m)
+        sink = self._sink_mps
+        return (
+            sink is not None
+            and abs(sink) <= self.max_sink_mps
+            and risen is not None
+            and risen <= self.lift_off_m
+        )
