@@ -398,7 +398,7 @@ class LandingPipeline:
         if phase is not Phase.DISARM:
             return Command.NONE
         # resting on the roof (delegated: with the autopilot landing, not holding a height)
-        supported = self.roof.resting(float(pos[2])) and (
+        supported = self.roof.resting() and (
             self.mission.controller.mode != "delegate" or self._autopilot_landing(tel)
         )
         force_after = f.force_disarm_after_s

@@ -201,18 +201,18 @@ def test_on_the_roof_only_a_steady_position_is_resting() -> None:
     """Resting (a forced disarm may follow) needs a whole window of a steady position; a vehicle
     truly flying down at the push, or one that climbed off the roof, is not resting."""
     roof = OnTheRoof(lift_off_m=0.3, max_sink_mps=0.15, window_s=1.0)
-    assert roof.risen_m(-1.0) is None and not roof.resting(-1.0)
+    assert roof.risen_m(-1.0) is None and not roof.resting()
     roof.touched_down(-1.0)
     for i in range(30):  # 0.6 s: not a whole window yet
         roof.step(0.02 * i, -1.0)
-    assert not roof.resting(-1.0)
+    assert not roof.resting()
     for i in range(30, 80):  # sinking 0.08 m/s, as PX4's EKF2 did resting on the ground
         roof.step(0.02 * i, -1.0 + 0.08 * 0.02 * (i - 30))
-    assert roof.resting(-1.0 + 0.08)
+    assert roof.resting()
     for i in range(80, 140):  # then truly descending at 0.3 m/s
         roof.step(0.02 * i, -0.92 + 0.3 * 0.02 * (i - 80))
-    assert not roof.resting(-0.92 + 0.3 * 1.18)
+    assert not roof.resting()
     roof.touched_down(-1.0)
     for i in range(60):
         roof.step(5.0 + 0.02 * i, -1.4)  # steady, but 0.4 m above where it touched down
-    assert roof.risen_m(-1.4) == pytest.approx(0.4) and not roof.resting(-1.4)
+    assert roof.risen_m(-1.4) == pytest.approx(0.4) and not roof.resting()

@@ -78,7 +78,7 @@ class SinkRate:
 
 class OnTheRoof:
     """After touchdown: how far the vehicle has climbed from where it touched down, and whether
-    it rests there (pressing down, its position steady): only then is a forced disarm safe, since
+    it rests there (its position steady while pressed down): only then is a forced disarm safe, since
     one in the air drops the vehicle, and a hover that looked like a touchdown must never get one."""
 
     def __init__(self, lift_off_m: float, max_sink_mps: float, window_s: float) -> None:
@@ -87,11 +87,13 @@ class OnTheRoof:
         self.touchdown_d_m: float | None = None  # the autopilot's down where it touched down
         self._sink = SinkRate(window_s)
         self._sink_mps: float | None = None
+        self._down_m: float | None = None  # the last position stepped
 
     def touched_down(self, down_m: float) -> None:
         self.touchdown_d_m = down_m
         self._sink.reset()
         self._sink_mps = None
+        self._down_m = down_m
 
     def risen_m(self, down_m: float) -> float | None:
         """Climbed since touchdown (m, up positive); None before any touchdown."""
@@ -100,9 +102,11 @@ class OnTheRoof:
     def step(self, time_s: float, down_m: float) -> None:
         """Fed every tick on the roof."""
         self._sink_mps = self._sink.step(time_s, down_m)
+        self._down_m = down_m
 
-    def resting(self, down_m: float) -> bool:
-        risen = self.risen_m(down_m)
+    def resting(self) -> bool:
+        """At the last position stepped: steady over a whole window, and not climbed away."""
+        risen = None if self._down_m is None else self.risen_m(self._down_m)
         sink = self._sink_mps
         return (
             sink is not None
