@@ -520,11 +520,11 @@ class ControllerConfig(_Model):
     commit_speed_mps: Annotated[float, Field(gt=0.0, le=5.0)] = Field(
         1.2, description="thesis gate: down speed at the commit height, where the final descent starts, m/s"
     )
-    contact_speed_mps: Annotated[float, Field(ge=0.4, le=5.0)] = Field(
+    contact_speed_mps: Annotated[float, Field(gt=0.0, le=5.0)] = Field(
         0.5,
         description="down speed the final descent slows to for the feet to meet the roof, m/s (at least "
-        "0.4, the push down by which contact is recognised, control/contact.py; the commit speed "
-        "here gives the thesis's constant-speed descent)",
+        "fsm.guards.contact_push_min_mps, the push down by which contact is recognised; the commit "
+        "speed here gives the thesis's constant-speed descent)",
     )
     final_deceleration_mps2: PositiveFloat = Field(
         3.0,
@@ -623,6 +623,23 @@ class GuardConfig(_Model):
     )
     resting_window_s: PositiveFloat = Field(
         1.0, description="that rate is the mean over this trailing window, seconds"
+    )
+    contact_push_min_mps: PositiveFloat = Field(
+        0.4,
+        description="first contact counts only while the setpoint pushes down at least this hard, m/s "
+        "(controller.contact_speed_mps may not be lower)",
+    )
+    contact_sink_max_mps: PositiveFloat = Field(
+        0.15, description="and the vehicle, so pushed, sinks slower than this, m/s"
+    )
+    contact_height_max_m: PositiveFloat = Field(
+        0.4, description="and is within this height over the pad (its estimate), when known, m"
+    )
+    contact_confirm_s: NonNegFloat = Field(0.2, description="all three held this long: contact, seconds")
+    on_roof_push_mps: NonNegFloat = Field(
+        0.3,
+        description="on the roof, until disarmed, the setpoint presses down this gently (and follows the "
+        "vehicle's own horizontal velocity, so it demands no tilt), m/s",
     )
 
 
@@ -1110,6 +1127,18 @@ class MissionConfig(_Model):
     recording: RecordingConfig = Field(
         default_factory=RecordingConfig, description="what is recorded to MCAP"
     )
+
+    @model_validator(mode="after")
+    def _contact_recognisable(self) -> MissionConfig:
+        # a final descent slower than the push contact needs would touch down unrecognised
+        push = self.fsm.guards.contact_push_min_mps
+        if self.controller.contact_speed_mps < push:
+            raise ValueError(
+                f"controller.contact_speed_mps ({self.controller.contact_speed_mps}) must be at least "
+                f"fsm.guards.contact_push_min_mps ({push}): contact is recognised only while pushed down "
+                "that hard"
+            )
+        return self
 
 
 # ---------------------------------------------------------------------------------------------

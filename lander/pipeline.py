@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 from lander.config import AbortAction, MissionConfig
 from lander.control import make_controller
 from lander.control.base import Controller, ControlOutput, PhaseTargets, TargetKind, VehicleState
-from lander.control.contact import ContactDetector, OnTheRoof
+from lander.control.contact import ContactConfig, ContactDetector, OnTheRoof
 from lander.control.delegate import landing_target
 from lander.control.landing import (
     DescentGate,
@@ -37,8 +37,6 @@ from lander.perception.frame import FrameResult
 from lander.telemetry import Command, FlightMode, LandedState, LandingTarget, Setpoint, TargetFrame, Telemetry
 
 Vec = NDArray[np.float64]
-
-_TOUCHDOWN_PUSH_MPS = 0.3
 
 
 @dataclass(frozen=True, slots=True)
@@ -90,8 +88,12 @@ class LandingPipeline:
         self.history = PositionHistory()  # dead-reckoned positions: the pad's frame
         self.dead_reckoning = DeadReckoning()
         self.controller: Controller = make_controller(mission.controller)
-        self.contact = ContactDetector()
         g = mission.fsm.guards
+        self.contact = ContactDetector(
+            ContactConfig(
+                g.contact_push_min_mps, g.contact_sink_max_mps, g.contact_height_max_m, g.contact_confirm_s
+            )
+        )
         self.roof = OnTheRoof(g.lift_off_m, g.resting_max_sink_mps, g.resting_window_s)
         self.fsm = StateMachine(Guards(mission.fsm, mission.controller), entered_s=start_time_s)
         self.start_time_s = start_time_s
@@ -426,7 +428,7 @@ class LandingPipeline:
             # On the roof, the feet carry the vehicle with the robot: ask for the velocity it has,
             # so the autopilot demands no acceleration and no tilt (chasing the pad on the ground
             # tilts it, and a tilted ArduPilot never detects its landing); press down gently.
-            v = (float(vel[0]), float(vel[1]), _TOUCHDOWN_PUSH_MPS)
+            v = (float(vel[0]), float(vel[1]), m.fsm.guards.on_roof_push_mps)
             return PhaseTargets(TargetKind.VELOCITY, velocity_ned_mps=v, slew=False)
         if phase is Phase.TAKEOFF:
             home = self.home_ned_m if self.home_ned_m is not None else pos

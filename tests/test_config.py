@@ -249,3 +249,13 @@ def test_every_schema_property_is_described_with_its_unit() -> None:
                 unitless.append(f"{owner}.{name}: {text}")
     assert not undescribed, undescribed
     assert not unitless, "\n".join(unitless)
+
+
+def test_a_final_descent_too_slow_for_contact_to_be_recognised_is_refused(tmp_path: Path) -> None:
+    """Contact counts only while pushed down at fsm.guards.contact_push_min_mps; a slower final
+    descent would touch down unrecognised, so the mission says so before it flies."""
+    text = "controller:\n  contact_speed_mps: 0.5\nfsm:\n  guards:\n    contact_push_min_mps: 0.6\n"
+    with pytest.raises(ConfigError) as exc:
+        load_mission(_write(tmp_path, text))
+    [issue] = exc.value.issues
+    assert "contact_push_min_mps" in issue.message and "contact_speed_mps" in issue.message

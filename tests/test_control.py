@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lander.config import CameraConfig, ControllerConfig, EstimatorConfig, MountConfig
-from lander.control.contact import OnTheRoof, SinkRate
+from lander.control.contact import ContactConfig, ContactDetector, OnTheRoof, SinkRate
 from lander.control.landing import LandingController, final_descent_speed_mps, final_descent_time_s
 from lander.control.view import wide_axis_heading_deg, wide_axis_yaw_deg
 from lander.estimation.target import TargetFilter
@@ -216,3 +216,19 @@ def test_on_the_roof_only_a_steady_position_is_resting() -> None:
     for i in range(60):
         roof.step(5.0 + 0.02 * i, -1.4)  # steady, but 0.4 m above where it touched down
     assert roof.risen_m(-1.4) == pytest.approx(0.4) and not roof.resting()
+
+
+def test_contact_needs_the_push_the_slow_sink_and_the_height_for_the_confirm_time() -> None:
+    """First contact: pushed down at least the configured speed, sinking slower than the limit,
+    low over the pad, for the whole confirm time; any one missing restarts the wait."""
+    det = ContactDetector(
+        ContactConfig(commanded_down_min_mps=0.5, vertical_speed_max_mps=0.1, height_max_m=0.3, confirm_s=0.2)
+    )
+    assert not det.step(0.0, 0.5, 0.05, 0.1)
+    assert not det.step(0.1, 0.5, 0.05, 0.1)
+    assert det.step(0.2, 0.5, 0.05, 0.1)
+    for t, push, sink, height in ((1.0, 0.45, 0.05, 0.1), (2.0, 0.5, 0.12, 0.1), (3.0, 0.5, 0.05, 0.35)):
+        det.reset()
+        assert not det.step(t, push, sink, height) and not det.step(t + 0.3, push, sink, height)
+    det.reset()
+    assert not det.step(4.0, 0.5, 0.05, None) and det.step(4.2, 0.5, 0.05, None)  # height unknown: not needed

@@ -15,17 +15,19 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True, slots=True)
 class ContactConfig:
-    commanded_down_min_mps: float = 0.4  # only while we push down this hard
-    vertical_speed_max_mps: float = 0.15  # and the vehicle sinks slower than this
-    height_max_m: float = 0.4  # within this height over the pad (its estimate), when known
-    confirm_s: float = 0.2  # for this long
+    """The thresholds, from ``fsm.guards.contact_*`` (config.py, ``GuardConfig``)."""
+
+    commanded_down_min_mps: float  # only while we push down this hard
+    vertical_speed_max_mps: float  # and the vehicle sinks slower than this
+    height_max_m: float  # within this height over the pad (its estimate), when known
+    confirm_s: float  # for this long
 
 
 class ContactDetector:
     """Fed once a tick; True once contact has held for ``confirm_s``."""
 
-    def __init__(self, cfg: ContactConfig | None = None) -> None:
-        self.cfg = cfg or ContactConfig()
+    def __init__(self, cfg: ContactConfig) -> None:
+        self.cfg = cfg
         self._since_s: float | None = None
 
     def reset(self) -> None:
