@@ -341,6 +341,16 @@ class EstimatorConfig(_Model):
         description="predicting this long past the last fix, hold the velocity reached and drop the "
         "acceleration (a long chase of a pad out of view), s; null carries the model's acceleration",
     )
+    coast_turning_after_s: PositiveFloat | None = Field(
+        None,
+        description="predicting longer than this past the last fix, the mean drives as a ground robot "
+        "does: its speed along the track, its heading turning at the rate its acceleration across the "
+        "track says (a linear model flies a circling robot out along a tangent, ever faster), s; null "
+        "keeps each model's own prediction",
+    )
+    max_turn_rate_deg_s: PositiveFloat = Field(
+        60.0, description="that prediction turns at most this fast, degrees per second"
+    )
     initial_accel_std_mps2: PositiveFloat = Field(
         1.0, description="the pad's acceleration uncertainty when a track starts, m/s²"
     )

@@ -3,6 +3,10 @@ name: hard_circle_3mps
 pad: pads/thesis.yaml
 fsm:
   search_altitude_m: 6.0
+# Lost in the turn, the pad is predicted driving round its circle (a linear prediction speeds it
+# up along a tangent, and the pursuit followed it 60-80 m out): docs/results.md
+estimator:
+  coast_turning_after_s: 0.25
 sim:
   seed: 0
   uav:

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from lander.config import EstimatorConfig, MotionModel, SimUgvConfig, UgvPath
+from lander.estimation.models import coast_turning
 from lander.estimation.target import TargetFilter
 from lander.sim.estimator_eval import track_errors
 
@@ -121,3 +122,57 @@ def test_a_glimpse_after_a_long_chase_leaves_the_velocity_unsure_but_the_track_r
     assert f.track_velocity_std_mps == pytest.approx(followed.velocity_std_at_fix_mps)
     f.reset()
     assert f.track_velocity_std_mps == math.inf
+
+
+def test_coasting_turning_follows_a_circle_and_a_brake_stops() -> None:
+    """The ground robot's coast: on a circle (3 m/s, 5 m radius: 1.8 m/s² across the track) it
+    stays on the circle at 3 m/s; a robot braking at 3 m/s² from 2 m/s stops after 0.67 m and
+    does not reverse; without acceleration it drives straight; slower than 0.3 m/s, straight."""
+    x0 = np.zeros(9)
+    x0[3], x0[7] = 3.0, 3.0**2 / 5.0  # heading north, turning east
+    for t in (1.0, 3.0, 5.0):
+        x = coast_turning(x0, t, None, math.radians(60.0))
+        angle = 3.0 * t / 5.0
+        np.testing.assert_allclose(x[:2], [5.0 * math.sin(angle), 5.0 * (1.0 - math.cos(angle))], atol=1e-3)
+        assert math.hypot(x[3], x[4]) == pytest.approx(3.0)
+        assert math.hypot(x[6], x[7]) == pytest.approx(1.8)  # still the centripetal acceleration
+    capped = coast_turning(x0, 5.0, None, math.radians(10.0))  # turning at most 10°/s
+    assert math.degrees(math.atan2(capped[4], capped[3])) == pytest.approx(50.0)
+    brake = np.zeros(9)
+    brake[3], brake[6] = 2.0, -3.0
+    stopped = coast_turning(brake, 2.0, None, 1.0)
+    assert stopped[0] == pytest.approx(2.0**2 / (2 * 3.0), abs=0.01) and stopped[3] == 0.0
+    assert stopped[6] == 0.0  # a stopped robot has no acceleration left
+    straight = np.zeros(9)
+    straight[3:5] = (1.0, 1.0)
+    np.testing.assert_allclose(coast_turning(straight, 2.0, 1.5, 1.0)[:2], [2.0, 2.0], atol=1e-9)
+    slow = np.zeros(9)
+    slow[3], slow[7] = 0.2, 1.0
+    np.testing.assert_allclose(coast_turning(slow, 2.0, 1.5, 1.0)[:2], [0.4, 0.0], atol=1e-9)
+
+
+def test_a_circling_pad_out_of_view_is_predicted_on_its_circle_not_along_a_tangent() -> None:
+    """Tracked on a 3 m/s circle of 5 m radius and then lost for 3 s: the model's own prediction
+    carries the centripetal acceleration in a straight line, speeding the pad up and putting it
+    metres off; coasting as a turning robot keeps it nearer the truth and nearer its speed."""
+
+    def lost_for(after_s: float | None) -> tuple[float, float]:
+        f = TargetFilter(EstimatorConfig(models=[MotionModel.SINGER], coast_turning_after_s=after_s))
+        rng = np.random.default_rng(5)
+        omega, radius = 3.0 / 5.0, 5.0
+        for k in range(91):  # 3 s of fixes at 30 Hz
+            th = omega * k / 30
+            p = np.array([radius * math.sin(th), radius * (1 - math.cos(th)), -0.3])
+            f.update(k / 30, p + rng.normal(0, 0.01, 3), np.eye(3) * 1e-4, 0.0)
+        est = f.estimate(6.0)
+        assert est is not None
+        th = omega * 6.0
+        truth = np.array([radius * math.sin(th), radius * (1 - math.cos(th))])
+        return float(np.hypot(*(est.position_ned_m[:2] - truth))), float(np.hypot(*est.velocity_ned_mps[:2]))
+
+    linear_off_m, linear_speed = lost_for(None)
+    turning_off_m, turning_speed = lost_for(0.25)
+    # measured: 5.7 m off at 3.8 m/s, against 2.5 m at 3.4 m/s (the filter's acceleration lags the
+    # turning one by about a quarter, so the predicted turn is slower than the robot's)
+    assert linear_off_m > 5.0 and linear_speed > 3.6
+    assert turning_off_m < 0.5 * linear_off_m and abs(turning_speed - 3.0) < 0.5 * (linear_speed - 3.0) + 0.05

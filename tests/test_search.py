@@ -180,3 +180,36 @@ def test_a_fast_pad_lost_on_the_first_pass_is_found_by_sweeping_across_its_predi
     # not along it (-0.6 to +0.1 m)
     assert max(swept_m) > 1.0 and min(swept_m) < -1.0
     assert max(swept_m) - min(swept_m) > 2.0 * (max(along_m) - min(along_m))
+
+
+def test_a_circling_pad_lost_is_pursued_round_its_circle_not_out_along_a_tangent() -> None:
+    """The 3 m/s circle, seed 0: lost in the turn, the model's own prediction speeds the pad up
+    along a tangent (its centripetal acceleration carried in a straight line), and the pursuit
+    follows it out (measured: 79 m from the pad, climbing to 15 m).  Coasting as a turning robot
+    (the mission's estimator.coast_turning_after_s) it stays with the robot and keeps seeing it
+    (measured over the first 30 s: within 3.5 m, its starting distance; 819 fixes against 48)."""
+    mission = load_mission(ROOT / "missions/hard_circle_3mps.yaml")
+    assert mission.estimator.coast_turning_after_s is not None
+    fsm = mission.fsm.model_copy(update={"mission_timeout_s": 30.0})
+    turning = mission.model_copy(update={"fsm": fsm})
+    linear = turning.model_copy(
+        update={"estimator": mission.estimator.model_copy(update={"coast_turning_after_s": None})}
+    )
+
+    def fly(m: MissionConfig) -> tuple[float, int]:
+        seen = {"far_m": 0.0, "fixes": 0}
+
+        def watch(inp: TickInputs, out: TickOutput, world: World) -> None:
+            if out.phase is Phase.ABORT:  # the mission time is up: it stops following
+                return
+            q, pad = world.quad.state.position_ned_m, world.robot.pad_center_ned_m()
+            seen["far_m"] = max(seen["far_m"], math.hypot(q[0] - pad[0], q[1] - pad[1]))
+            seen["fixes"] += inp.frame is not None and inp.frame.fix is not None
+
+        run_landing(m, seed=0, on_tick=watch)
+        return seen["far_m"], int(seen["fixes"])
+
+    linear_far_m, linear_fixes = fly(linear)
+    turning_far_m, turning_fixes = fly(turning)
+    assert linear_far_m > 20.0
+    assert turning_far_m < 6.0 and turning_fixes > 5 * linear_fixes

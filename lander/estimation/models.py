@@ -8,6 +8,9 @@ conversions; a model that has no acceleration simply drives it to zero.
 - Singer: a manoeuvring robot (a turn's rotating acceleration): the acceleration is a state that
   decays back to zero, with white jerk.  Alone, it was the estimator before the bank (a compromise
   that helps circles and hurts stop-and-go).
+
+Out of view for long, the mean can instead coast as a ground robot drives (``coast_turning``): its
+speed along its track, its heading turning at the rate its acceleration across the track says.
 """
 
 from __future__ import annotations
@@ -69,3 +72,58 @@ def transition(model: MotionModel, cfg: EstimatorConfig, dt: float) -> tuple[Mat
             idx = [i, j, k]
             q[np.ix_(idx, idx)] += _white_jerk_q(jerk, dt)
     return f, q
+
+
+def coast_turning(
+    x0: NDArray[np.float64],
+    dt_s: float,
+    along_time_constant_s: float | None,
+    max_turn_rate_rad_s: float,
+    step_s: float = 0.05,
+) -> NDArray[np.float64]:
+    """The mean ``dt_s`` past a fix, for a robot that drives where it heads (a coordinated turn).
+
+    The acceleration at the fix splits into along the track, which changes the speed (decaying over
+    ``along_time_constant_s``; None keeps it, as the constant-acceleration model does; the speed
+    stops at zero, a braking robot does not reverse), and across it, which turns the heading at
+    a_across / speed (at most ``max_turn_rate_rad_s``) for the rest of the prediction.  A linear
+    model carries a turn's centripetal acceleration in a straight line: a circling robot, out of
+    view for seconds, is predicted ever faster along a tangent.  Below 0.3 m/s the heading is
+    unknown and the mean is the straight-line one at the speed it has.
+    """
+    x = np.array(x0, np.float64)
+    dt_s = max(dt_s, 0.0)
+    vn, ve = float(x[3]), float(x[4])
+    speed = math.hypot(vn, ve)
+    if speed < 0.3 or dt_s <= 0.0:
+        x[0:3] += x[3:6] * dt_s
+        x[6:9] = 0.0
+        return x
+    heading = math.atan2(ve, vn)
+    tn, te = vn / speed, ve / speed
+    along0 = float(x[6]) * tn + float(x[7]) * te
+    across = -float(x[6]) * te + float(x[7]) * tn  # positive: turning right (north to east)
+    turn_rate = max(-max_turn_rate_rad_s, min(max_turn_rate_rad_s, across / speed))
+    n_steps = min(max(1, math.ceil(dt_s / step_s)), 100)  # a long chase: coarser steps, bounded cost
+    h = dt_s / n_steps
+    pn, pe = float(x[0]), float(x[1])
+    along = along0
+    for k in range(n_steps):
+        if along_time_constant_s is not None:
+            along = along0 * math.exp(-(k + 0.5) * h / along_time_constant_s)
+        new_speed = max(speed + along * h, 0.0)
+        mid_speed, mid_heading = 0.5 * (speed + new_speed), heading + 0.5 * turn_rate * h
+        pn += mid_speed * math.cos(mid_heading) * h
+        pe += mid_speed * math.sin(mid_heading) * h
+        speed, heading = new_speed, heading + turn_rate * h
+    if along_time_constant_s is not None:
+        along = along0 * math.exp(-dt_s / along_time_constant_s)
+    if speed <= 0.0:
+        along = 0.0
+    c, s = math.cos(heading), math.sin(heading)
+    x[0], x[1], x[2] = pn, pe, float(x[2]) + float(x[5]) * dt_s
+    x[3], x[4] = speed * c, speed * s
+    x[6] = along * c - speed * turn_rate * s
+    x[7] = along * s + speed * turn_rate * c
+    x[8] = 0.0
+    return x

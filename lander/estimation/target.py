@@ -4,7 +4,8 @@ Measurements are pad fixes at their *capture* time, turned into NED with the veh
 that time (interpolated from telemetry history): latency is compensated by construction, and the
 pad's velocity comes out as a state — the robot does not have to say it is moving.  The filter
 keeps its state at the last accepted measurement and predicts forward on demand, without mutating
-(past ``estimator.accel_horizon_s``, if set, at the velocity reached: a long chase coasts).
+(past ``estimator.coast_turning_after_s``, if set, as a ground robot drives, turning; else past
+``estimator.accel_horizon_s``, if set, at the velocity reached: a long chase coasts).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lander.config import EstimatorConfig, MotionModel
-from lander.estimation.models import transition
+from lander.estimation.models import coast_turning, transition
 from lander.frames import wrap_angle_rad
 
 Vec = NDArray[np.float64]
@@ -148,9 +149,18 @@ class TargetFilter:
         return c, out
 
     def _coast(self, model: MotionModel, x0: Vec, dt: float, f: NDArray[np.float64]) -> Vec:
-        """The predicted mean: past ``accel_horizon_s`` without a fix, at the velocity reached
-        by then.  The acceleration of the last fixes (often of a pad at the image's edge) is not
-        carried into a long chase; the covariance still grows by the model."""
+        """The predicted mean: past ``coast_turning_after_s`` without a fix, driving on and turning
+        as the robot was (models.coast_turning); else past ``accel_horizon_s``, at the velocity
+        reached by then.  Either way the acceleration of the last fixes (often of a pad at the
+        image's edge) is not carried on in a straight line; the covariance still grows by the model."""
+        turn_after_s = self._cfg.coast_turning_after_s
+        if turn_after_s is not None and dt > turn_after_s:
+            if model is MotionModel.CONSTANT_VELOCITY:
+                x0 = x0.copy()
+                x0[6:9] = 0.0  # this model has no acceleration to carry
+            keep = model is MotionModel.CONSTANT_ACCELERATION
+            tau = None if keep else self._cfg.accel_time_constant_s
+            return coast_turning(x0, dt, tau, math.radians(self._cfg.max_turn_rate_deg_s))
         horizon_s = self._cfg.accel_horizon_s
         if horizon_s is None or dt <= horizon_s:
             return f @ x0
