@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 from lander.config import AbortAction, MissionConfig
 from lander.control import make_controller
 from lander.control.base import Controller, ControlOutput, PhaseTargets, TargetKind, VehicleState
-from lander.control.contact import ContactConfig, ContactDetector, OnTheRoof
+from lander.control.contact import ContactDetector, OnTheRoof
 from lander.control.delegate import landing_target
 from lander.control.landing import (
     DescentGate,
@@ -89,11 +89,7 @@ class LandingPipeline:
         self.dead_reckoning = DeadReckoning()
         self.controller: Controller = make_controller(mission.controller)
         g = mission.fsm.guards
-        self.contact = ContactDetector(
-            ContactConfig(
-                g.contact_push_min_mps, g.contact_sink_max_mps, g.contact_height_max_m, g.contact_confirm_s
-            )
-        )
+        self.contact = ContactDetector(g)
         self.roof = OnTheRoof(g.lift_off_m, g.resting_max_sink_mps, g.resting_window_s)
         self.fsm = StateMachine(Guards(mission.fsm, mission.controller), entered_s=start_time_s)
         self.start_time_s = start_time_s
@@ -250,7 +246,7 @@ class LandingPipeline:
         pushed_mps = self.controller.last_mps[2]
         if phase is Phase.DELEGATED:
             pushing = height is not None and autopilot_landing
-            pushed_mps = self.contact.cfg.commanded_down_min_mps if pushing else 0.0
+            pushed_mps = self.contact.cfg.contact_push_min_mps if pushing else 0.0
         contact = descending_phase and self.contact.step(t, pushed_mps, float(vel[2]), height)
         if not descending_phase:
             self.contact.reset()

@@ -8,8 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lander.config import CameraConfig, ControllerConfig, EstimatorConfig, MountConfig
-from lander.control.contact import ContactConfig, ContactDetector, OnTheRoof, SinkRate
+from lander.config import CameraConfig, ControllerConfig, EstimatorConfig, GuardConfig, MountConfig
+from lander.control.contact import ContactDetector, OnTheRoof, SinkRate
 from lander.control.landing import LandingController, final_descent_speed_mps, final_descent_time_s
 from lander.control.view import wide_axis_heading_deg, wide_axis_yaw_deg
 from lander.estimation.target import TargetFilter
@@ -222,7 +222,12 @@ def test_contact_needs_the_push_the_slow_sink_and_the_height_for_the_confirm_tim
     """First contact: pushed down at least the configured speed, sinking slower than the limit,
     low over the pad, for the whole confirm time; any one missing restarts the wait."""
     det = ContactDetector(
-        ContactConfig(commanded_down_min_mps=0.5, vertical_speed_max_mps=0.1, height_max_m=0.3, confirm_s=0.2)
+        GuardConfig(
+            contact_push_min_mps=0.5,
+            contact_sink_max_mps=0.1,
+            contact_height_max_m=0.3,
+            contact_confirm_s=0.2,
+        )
     )
     assert not det.step(0.0, 0.5, 0.05, 0.1)
     assert not det.step(0.1, 0.5, 0.05, 0.1)

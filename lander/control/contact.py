@@ -10,23 +10,16 @@ and disarms as soon as the autopilot allows.
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
 
-
-@dataclass(frozen=True, slots=True)
-class ContactConfig:
-    """The thresholds, from ``fsm.guards.contact_*`` (config.py, ``GuardConfig``)."""
-
-    commanded_down_min_mps: float  # only while we push down this hard
-    vertical_speed_max_mps: float  # and the vehicle sinks slower than this
-    height_max_m: float  # within this height over the pad (its estimate), when known
-    confirm_s: float  # for this long
+from lander.config import GuardConfig
 
 
 class ContactDetector:
-    """Fed once a tick; True once contact has held for ``confirm_s``."""
+    """Fed once a tick; True once contact has held for ``fsm.guards.contact_confirm_s``: pushed
+    down at least ``contact_push_min_mps``, sinking slower than ``contact_sink_max_mps``, within
+    ``contact_height_max_m`` of the pad when that is known."""
 
-    def __init__(self, cfg: ContactConfig) -> None:
+    def __init__(self, cfg: GuardConfig) -> None:
         self.cfg = cfg
         self._since_s: float | None = None
 
@@ -38,16 +31,16 @@ class ContactDetector:
     ) -> bool:
         c = self.cfg
         candidate = (
-            commanded_down_mps >= c.commanded_down_min_mps
-            and vertical_speed_mps <= c.vertical_speed_max_mps
-            and (height_m is None or height_m <= c.height_max_m)
+            commanded_down_mps >= c.contact_push_min_mps
+            and vertical_speed_mps <= c.contact_sink_max_mps
+            and (height_m is None or height_m <= c.contact_height_max_m)
         )
         if not candidate:
             self._since_s = None
             return False
         if self._since_s is None:
             self._since_s = time_s
-        return time_s - self._since_s >= c.confirm_s
+        return time_s - self._since_s >= c.contact_confirm_s
 
 
 class SinkRate:
