@@ -896,15 +896,25 @@ class SimTelemetryConfig(_Model):
     drift_mps: NonNegFloat = Field(0.01, description="random-walk rate of the position drift, m/s")
     attitude_noise_deg: NonNegFloat = Field(0.2, description="white noise on reported attitude, degrees")
     # The estimator's velocity error, which the autopilot's velocity loop tracks against (so the
-    # vehicle truly flies setpoint - bias), and the position error it leaves behind until GNSS
-    # pulls it back.  Measured on PX4 v1.17 SITL (SIH): 0.11-0.31 m/s std, ~2 s correlation,
-    # position 0.07-0.20 m std; ArduPilot SITL: 0.05 m/s, 0.02 m (docs/results.md).
+    # vehicle truly flies setpoint - bias), and the share of it the position estimate takes up until
+    # GNSS pulls it back.  Measured on PX4 v1.17 SITL (SIH): 0.11-0.31 m/s std, ~2 s correlation;
+    # fitted over 12 flights' ulogs against the truth, d(position error)/dt = 0.41 x velocity error
+    # - position error / 1.8 s; ArduPilot SITL: 0.05 m/s, 0.02 m (docs/results.md).
     velocity_bias_std_mps: NonNegFloat = Field(
         0.2, description="std of the estimator's horizontal velocity error (Gauss-Markov), m/s"
     )
     velocity_bias_time_constant_s: PositiveFloat = Field(2.0, description="its correlation time, s")
+    velocity_bias_in_position: Annotated[
+        float,
+        Field(
+            ge=0.0,
+            le=1.0,
+            description="the share of the velocity error the position estimate integrates (the rest "
+            "GNSS holds off), 0..1",
+        ),
+    ] = 0.41
     position_correction_time_constant_s: PositiveFloat = Field(
-        1.5, description="the velocity error integrates into the position estimate, pulled back this fast, s"
+        1.8, description="what the position estimate took up is pulled back this fast, s"
     )
     # After contact the estimator recovers from the impact: PX4 v1.17 SIH's EKF2, resting on the
     # ground, reported a descent of up to 0.25-0.38 m/s (growing from about 0.1 at contact) while its

@@ -147,9 +147,9 @@ def test_the_pursuit_sweeps_across_the_track_only_as_far_as_the_pad_can_have_dri
 
 
 def test_a_fast_pad_lost_on_the_first_pass_is_found_by_sweeping_across_its_predicted_track() -> None:
-    """10 m/s, seed 4: the first pass leaves the pad's velocity 0.4 m/s off across its path, so
-    after 15 s of chase its prediction is 7 m to the side.  Sweeping across the predicted track
-    finds it and lands; flying the predicted track itself never sees it again."""
+    """10 m/s, seed 3 (seed 4 until the simulated EKF's position error was recalibrated): the pad
+    is lost on the first pass and its predicted track drifts off it.  Sweeping across the predicted
+    track finds it and lands; flying the predicted track itself never sees it again."""
     mission = load_mission(ROOT / "missions/hard_straight_10mps.yaml")
     assert mission.fsm.search.pursuit_sweep_period_s is not None
     search = mission.fsm.search.model_copy(update={"pursuit_sweep_period_s": None})
@@ -168,7 +168,7 @@ def test_a_fast_pad_lost_on_the_first_pass_is_found_by_sweeping_across_its_predi
                 east_m = nav[1] - float(est.position_ned_m[1])
                 cross_m.append((east_m * vn - north_m * ve) / math.hypot(vn, ve))
 
-        result = run_landing(m, seed=4, on_tick=watch)
+        result = run_landing(m, seed=3, on_tick=watch)
         return result.outcome, result.touchdown_error_m, cross_m
 
     outcome, error_m, swept_m = fly(mission)
@@ -176,8 +176,8 @@ def test_a_fast_pad_lost_on_the_first_pass_is_found_by_sweeping_across_its_predi
     assert error_m is not None and error_m < 0.2
     outcome, _, along_m = fly(straight)
     assert outcome == "aborted"
-    # while pursuing, it flew to both sides of the predicted track (measured: -2.5 to +1.9 m),
-    # not along it (-0.6 to +0.1 m)
+    # while pursuing, it flew to both sides of the predicted track (measured: -1.36 to +1.29 m),
+    # not along it (-0.71 to +0.26 m)
     assert max(swept_m) > 1.0 and min(swept_m) < -1.0
     assert max(swept_m) - min(swept_m) > 2.0 * (max(along_m) - min(along_m))
 

@@ -75,7 +75,8 @@ class World:
             kick = t.velocity_bias_std_mps * math.sqrt(2.0 * a) * self.rng.standard_normal(2)
             self.velocity_bias[:2] = self.velocity_bias[:2] * (1.0 - a) + kick
         leak = min(dt_s / t.position_correction_time_constant_s, 1.0)
-        self.position_error = self.position_error + (self.velocity_bias * dt_s - self.position_error * leak)
+        taken_up = t.velocity_bias_in_position * self.velocity_bias * dt_s
+        self.position_error = self.position_error + (taken_up - self.position_error * leak)
         reset = self.faults.position_reset_between(self.time_s, self.time_s + dt_s)
         if reset is not None:
             self.position_reset = reset
