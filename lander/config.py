@@ -312,6 +312,22 @@ class MotionModel(StrEnum):
     SINGER = "singer"
 
 
+class VelocityErrorConfig(_Model):
+    """The autopilot's velocity error, observed from its velocity against its position
+    (estimation/velocity_error.py): taken out of the frame the pad lives in and added to every
+    horizontal setpoint, since the autopilot flies its setpoint minus that error."""
+
+    enabled: bool = Field(False, description="observe the error and correct for it")
+    natural_frequency_rad_s: PositiveFloat = Field(
+        3.0, description="how fast the observer follows the error (its natural frequency), rad/s"
+    )
+    damping: PositiveFloat = Field(0.7, description="the observer's damping ratio")
+    max_mps: PositiveFloat = Field(0.6, description="the error is taken as at most this, m/s")
+    reset_jump_m: PositiveFloat = Field(
+        1.0, description="a position that jumps more than this off the integral restarts it, m"
+    )
+
+
 class EstimatorConfig(_Model):
     models: list[MotionModel] = Field(
         default_factory=lambda: [MotionModel.SINGER],
@@ -377,6 +393,10 @@ class EstimatorConfig(_Model):
     feedforward_zero_above_mps: PositiveFloat = Field(
         1.5, description="velocity σ over which feed-forward is off, m/s"
     )
+    autopilot_velocity_error: VelocityErrorConfig = Field(
+        default_factory=VelocityErrorConfig,
+        description="the autopilot's own velocity error, observed and corrected for",
+    )
 
 
 class PidConfig(_Model):
@@ -438,6 +458,13 @@ class DelegateConfig(_Model):
         None,
         description="descend in offboard first and hand over at or below this height over the pad, m "
         "(null: hand over at the search altitude)",
+    )
+    lead_s: NonNegFloat = Field(
+        0.0,
+        description="lead the target by the horizontal velocity the autopilot must fly to stay over "
+        "the pad (the pad's estimated velocity plus the autopilot's observed velocity error) times "
+        "this, s: a proportional position loop settles that velocity ÷ its gain beside its setpoint "
+        "(PX4: 1 / MPC_XY_P); 0: off",
     )
 
 

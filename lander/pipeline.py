@@ -31,6 +31,7 @@ from lander.control.search import SearchFollower, footprint_m, pattern_points, p
 from lander.control.view import LeanModel, ViewLimit, lean_of, wide_axis_heading_deg, wide_axis_yaw_deg
 from lander.estimation.dead_reckoning import DeadReckoning
 from lander.estimation.target import PositionHistory, TargetEstimate, TargetFilter, UpdateResult
+from lander.estimation.velocity_error import VelocityErrorObserver
 from lander.frames import rot_from_rpy, wrap_angle_deg
 from lander.fsm import AIRBORNE, Event, Guards, Observations, Phase, StateMachine, Transition
 from lander.perception.frame import FrameResult
@@ -62,6 +63,8 @@ class TickRecord:
     search_target_ne_m: tuple[float, float] | None = None  # the search pattern's current point
     descent_gate: DescentGate | None = None  # why the descent law chose its vertical speed
     dead_reckoned_ned_m: tuple[float, float, float] | None = None  # the position the pad is placed from
+    # the autopilot's observed velocity error: out of the pad's frame, into every setpoint
+    velocity_error_ne_mps: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -87,6 +90,7 @@ class LandingPipeline:
         self.filter = TargetFilter(mission.estimator)
         self.history = PositionHistory()  # dead-reckoned positions: the pad's frame
         self.dead_reckoning = DeadReckoning()
+        self.velocity_error = VelocityErrorObserver(mission.estimator.autopilot_velocity_error)
         self.controller: Controller = make_controller(mission.controller)
         g = mission.fsm.guards
         self.contact = ContactDetector(g)
@@ -136,7 +140,12 @@ class LandingPipeline:
         pos = np.asarray(tel.position_ned_m, np.float64)
         vel = np.asarray(tel.velocity_ned_mps, np.float64)
         nav = pos
+        error = np.zeros(3)
         if pos_ok:
+            # from here on the velocity is the one the vehicle flies (the autopilot's, less its error),
+            # and the pad's frame integrates that
+            error = self.velocity_error.update(tel.time_s, pos, vel)
+            vel = vel - error
             nav = self.dead_reckoning.update(tel.time_s, pos, vel)
             self.history.add(tel.time_s, nav)
             self.controller.observe(t, dt, vel)
@@ -167,6 +176,10 @@ class LandingPipeline:
         self.search_target_ne_m = None
         self.descent_gate = None
         setpoint, command, control = self._act(t, dt, tel, pos, nav, vel, est, pos_ok, height, err_h)
+        if setpoint is not None and pos_ok:
+            # the autopilot flies its setpoint minus its velocity error: ask for that much more
+            v = setpoint.velocity_ned_mps
+            setpoint = Setpoint((v[0] + float(error[0]), v[1] + float(error[1]), v[2]), setpoint.yaw_deg)
         target = None
         if command is Command.DELEGATE and update is not None and update.accepted and est is not None:
             # one message per accepted fix (the camera's rate), so the autopilot's own timeout
@@ -174,7 +187,15 @@ class LandingPipeline:
             pad_ned = est.position_ned_m
             if self.mission.controller.delegate.source == "fix" and self.last_fix_ned_m is not None:
                 pad_ned = self.last_fix_ned_m
-            target = landing_target(t, pad_ned, nav, pos, tel.attitude, self.pad_radius_m, self.target_frame)
+            # a proportional position loop settles the velocity it must fly ÷ its gain beside its
+            # setpoint; to stay over the pad it must fly the pad's velocity plus its own velocity error
+            weight = self.filter.feedforward_weight(est.velocity_std_at_fix_mps)
+            must_fly = est.velocity_ned_mps * weight + error
+            must_fly[2] = 0.0
+            lead = must_fly * self.mission.controller.delegate.lead_s
+            target = landing_target(
+                t, pad_ned, nav, pos + lead, tel.attitude, self.pad_radius_m, self.target_frame
+            )
         record = TickRecord(
             t,
             self.fsm.phase,
@@ -188,6 +209,9 @@ class LandingPipeline:
             self.search_target_ne_m,
             self.descent_gate,
             (float(nav[0]), float(nav[1]), float(nav[2])),
+            (float(error[0]), float(error[1]))
+            if self.mission.estimator.autopilot_velocity_error.enabled
+            else None,
         )
         return TickOutput(t, setpoint, command, self.fsm.phase, transition, record, target)
 

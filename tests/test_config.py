@@ -230,6 +230,7 @@ _UNIT_WORDS = {
     "_kg": ("kg",),
     "_per_s": ("1/s", "per second", "/s"),
     "_per_s2": ("1/s²", "/s²"),
+    "_rad_s": ("rad/s",),
 }
 
 

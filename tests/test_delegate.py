@@ -246,3 +246,34 @@ def test_a_pilot_taking_over_a_delegated_landing_over_mavlink_ends_every_message
     # after the heartbeat that showed the pilot's mode, at most one camera period more, then none
     assert not [t for t in targets_s if t > announced_s + 1.0 / mission.camera.frame_rate_hz + 0.05]
     assert not [t for t in fake.stats.setpoint_times_s if t > announced_s + 0.1]  # nor setpoints
+
+
+def test_the_target_leads_an_autopilot_whose_velocity_estimate_is_off() -> None:
+    """The autopilot's position loop settles its velocity error ÷ its gain beside the target (the
+    stand-in's gain: 1/s); observed and led by that, the delegated descent stays over the pad."""
+    plain = _delegate(velocity_bias_ned_mps=(0.15, 0.0))
+    observer = plain.estimator.autopilot_velocity_error.model_copy(update={"enabled": True})
+    delegate = plain.controller.delegate.model_copy(update={"lead_s": 1.0})
+    led = plain.model_copy(
+        update={
+            "estimator": plain.estimator.model_copy(update={"autopilot_velocity_error": observer}),
+            "controller": plain.controller.model_copy(update={"delegate": delegate}),
+        }
+    )
+    off_m: dict[str, list[float]] = {"plain": [], "led": []}
+    for name, mission in (("plain", plain), ("led", led)):
+
+        def watch(inputs: Any, out: Any, world: Any, name: str = name) -> None:
+            # while the autopilot descends on lander's targets (the pad in view)
+            if out.phase is Phase.DELEGATED and out.landing_target is not None:
+                q = world.quad.state.position_ned_m
+                pad = world.robot.pad_center_ned_m()
+                off_m[name].append(math.hypot(q[0] - pad[0], q[1] - pad[1]))
+
+        result = run_landing(mission, seed=1, on_tick=watch)
+        assert Phase.DELEGATED in [t.target for t in result.transitions]
+        assert len(off_m[name]) > 100
+    median_plain = float(np.median(off_m["plain"]))
+    median_led = float(np.median(off_m["led"]))
+    assert median_plain == pytest.approx(0.15, abs=0.05)  # error ÷ gain beside the pad
+    assert median_led < 0.05

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -176,3 +177,55 @@ def test_a_circling_pad_out_of_view_is_predicted_on_its_circle_not_along_a_tange
     # turning one by about a quarter, so the predicted turn is slower than the robot's)
     assert linear_off_m > 5.0 and linear_speed > 3.6
     assert turning_off_m < 0.5 * linear_off_m and abs(turning_speed - 3.0) < 0.5 * (linear_speed - 3.0) + 0.05
+
+
+def _velocity_error_run(
+    error_at: Callable[[float], tuple[float, float]], jump_at_s: float | None = None, seconds: float = 6.0
+) -> list[tuple[float, np.ndarray, np.ndarray]]:
+    """An autopilot at 50 Hz whose velocity is off by error_at(t) while GNSS holds its position on the
+    truth (0.5 mm noise); the vehicle circles at 2 m/s.  Returns (t, observed, true error)."""
+    from lander.config import VelocityErrorConfig
+    from lander.estimation.velocity_error import VelocityErrorObserver
+
+    observer = VelocityErrorObserver(VelocityErrorConfig(enabled=True))
+    rng = np.random.default_rng(3)
+    out = []
+    for i in range(int(seconds * 50)):
+        t = i / 50.0
+        w = 0.4
+        p_true = np.array([5.0 * math.cos(w * t), 5.0 * math.sin(w * t), -4.0])
+        v_true = np.array([-2.0 * math.sin(w * t), 2.0 * math.cos(w * t), 0.0])
+        b = np.array([*error_at(t), 0.0])
+        p = p_true + rng.normal(0.0, 0.0005, 3)
+        if jump_at_s is not None and t >= jump_at_s:
+            p = p + np.array([3.0, -2.0, 0.0])  # the estimate resets
+        out.append((t, observer.update(t, p, v_true + b), b))
+    return out
+
+
+def test_the_autopilots_velocity_error_is_observed_from_its_position() -> None:
+    run = _velocity_error_run(lambda t: (0.3, -0.2) if t < 3.0 else (-0.1, 0.25))
+    settled = [(obs, b) for t, obs, b in run if 1.5 <= t < 3.0 or t >= 4.5]
+    worst = max(float(np.linalg.norm(obs - b)) for obs, b in settled)
+    assert worst < 0.02
+    assert all(obs[2] == 0.0 for _, obs, _ in run)  # horizontal only
+
+
+def test_a_position_reset_is_not_taken_for_a_velocity_error() -> None:
+    run = _velocity_error_run(lambda t: (0.2, 0.0), jump_at_s=3.0)
+    after = [float(np.linalg.norm(obs - b)) for t, obs, b in run if t >= 3.0]
+    assert max(after) < 0.02  # the jump restarted the integral, the error estimate kept
+
+
+def test_the_observed_velocity_error_is_bounded_and_off_unless_asked() -> None:
+    from lander.config import VelocityErrorConfig
+    from lander.estimation.velocity_error import VelocityErrorObserver
+
+    bounded = VelocityErrorObserver(VelocityErrorConfig(enabled=True, max_mps=0.5))
+    off = VelocityErrorObserver(VelocityErrorConfig())
+    for i in range(300):
+        t = i / 50.0
+        p, v = np.zeros(3), np.array([3.0, 0.0, 0.0])  # says it moves, never does
+        assert float(np.linalg.norm(bounded.update(t, p, v))) <= 0.5 + 1e-12
+        assert not np.any(off.update(t, p, v))
+    assert float(np.linalg.norm(bounded.error_ned_mps())) == pytest.approx(0.5)

@@ -324,6 +324,12 @@ LANDER: dict[str, Schema] = {
                 **_vec(3, "the vehicle position the pad is placed from, NED, m"),
                 "type": ["array", "null"],
             },
+            "velocity_error_ne_mps": {
+                **_vec(
+                    2, "the autopilot's observed velocity error, north and east, m/s (added to the setpoint)"
+                ),
+                "type": ["array", "null"],
+            },
             "velocity_ned_mps": _vec(3, "the controller's velocity output, NED, m/s"),
             "controller": {
                 "type": "object",

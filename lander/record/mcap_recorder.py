@@ -590,6 +590,9 @@ class McapRecorder:
             "search_target_ne_m": None if rec.search_target_ne_m is None else list(rec.search_target_ne_m),
             # the estimate lives in this frame, not the autopilot's: plots place it from here
             "dead_reckoned_ned_m": None if rec.dead_reckoned_ned_m is None else list(rec.dead_reckoned_ned_m),
+            "velocity_error_ne_mps": None
+            if rec.velocity_error_ne_mps is None
+            else list(rec.velocity_error_ne_mps),
         }
         if c is not None:
             internals["velocity_ned_mps"] = list(c.velocity_ned_mps)
