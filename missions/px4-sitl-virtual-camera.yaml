@@ -11,8 +11,16 @@ connection:
   ready_timeout_s: 90.0
 camera:
   source: sim
+estimator:
+  # SIH's EKF2 velocity is 0.1-0.4 m/s off while GPS holds its position: observed from the two and
+  # corrected for (docs/results.md, 2026-12-17); 3 rad/s, as flown there
+  autopilot_velocity_error:
+    enabled: true
+    natural_frequency_rad_s: 3.0
 controller:
   max_horizontal_speed_mps: 5.0
+  delegate:
+    lead_s: 1.05  # 1 / MPC_XY_P (0.95): PX4's position loop settles velocity ÷ gain off its target
 fsm:
   search_altitude_m: 6.0
   geofence_radius_m: 150.0
