@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pytest
@@ -229,3 +230,36 @@ def test_the_observed_velocity_error_is_bounded_and_off_unless_asked() -> None:
         assert float(np.linalg.norm(bounded.update(t, p, v))) <= 0.5 + 1e-12
         assert not np.any(off.update(t, p, v))
     assert float(np.linalg.norm(bounded.error_ned_mps())) == pytest.approx(0.5)
+
+
+def test_in_closed_loop_the_observer_follows_the_simulated_autopilots_velocity_error() -> None:
+    """The 2 m/s circle (the observer on in the mission): the error it reads is the simulated
+    EKF's, and what leaves lander is the controller's setpoint plus that error."""
+    from pathlib import Path
+
+    from lander.config import load_mission
+    from lander.sim.lockstep import run_landing
+
+    mission = load_mission(Path(__file__).resolve().parents[1] / "missions/hard_circle_2mps.yaml")
+    assert mission.estimator.autopilot_velocity_error.enabled
+    misses, truths, added = [], [], []
+
+    def watch(inputs: Any, out: Any, world: Any) -> None:
+        seen = out.record.velocity_error_ne_mps
+        if seen is None or world.quad.state.on_ground or inputs.time_s < 2.0:
+            return
+        truth = world.estimator_velocity_error()[:2]
+        misses.append(np.hypot(*(np.asarray(seen) - truth)))
+        truths.append(np.hypot(*truth))
+        if out.setpoint is not None and out.record.control is not None:
+            sent = np.asarray(out.setpoint.velocity_ned_mps[:2]) - np.asarray(
+                out.record.control.velocity_ned_mps[:2]
+            )
+            added.append(np.hypot(*(sent - np.asarray(seen))))
+
+    result = run_landing(mission, seed=0, on_tick=watch)
+    assert result.outcome == "landed"
+    rms_miss = float(np.sqrt(np.mean(np.square(misses))))
+    rms_truth = float(np.sqrt(np.mean(np.square(truths))))
+    assert rms_miss < 0.75 * rms_truth  # measured 0.16 against 0.25 m/s (the 0.02 m position noise)
+    assert added and max(added) < 1e-9  # and it is what the setpoint carries over the controller's
