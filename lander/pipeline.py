@@ -181,21 +181,8 @@ class LandingPipeline:
             v = setpoint.velocity_ned_mps
             setpoint = Setpoint((v[0] + float(error[0]), v[1] + float(error[1]), v[2]), setpoint.yaw_deg)
         target = None
-        if command is Command.DELEGATE and update is not None and update.accepted and est is not None:
-            # one message per accepted fix (the camera's rate), so the autopilot's own timeout
-            # sees a lost pad as lost
-            pad_ned = est.position_ned_m
-            if self.mission.controller.delegate.source == "fix" and self.last_fix_ned_m is not None:
-                pad_ned = self.last_fix_ned_m
-            # a proportional position loop settles the velocity it must fly ÷ its gain beside its
-            # setpoint; to stay over the pad it must fly the pad's velocity plus its own velocity error
-            weight = self.filter.feedforward_weight(est.velocity_std_at_fix_mps)
-            must_fly = est.velocity_ned_mps * weight + error
-            must_fly[2] = 0.0
-            lead = must_fly * self.mission.controller.delegate.lead_s
-            target = landing_target(
-                t, pad_ned, nav, pos + lead, tel.attitude, self.pad_radius_m, self.target_frame
-            )
+        if command is Command.DELEGATE and est is not None:
+            target = self._delegate_target(t, update, est, nav, pos, tel, error)
         record = TickRecord(
             t,
             self.fsm.phase,
@@ -214,6 +201,32 @@ class LandingPipeline:
             else None,
         )
         return TickOutput(t, setpoint, command, self.fsm.phase, transition, record, target)
+
+    def _delegate_target(
+        self,
+        t: float,
+        update: UpdateResult | None,
+        est: TargetEstimate,
+        nav: Vec,
+        pos: Vec,
+        tel: Telemetry,
+        error: Vec,
+    ) -> LandingTarget | None:
+        """The LANDING_TARGET of this tick: one per accepted fix (the camera's rate), so the
+        autopilot's own timeout sees a lost pad as lost."""
+        if update is None or not update.accepted:
+            return None
+        d = self.mission.controller.delegate
+        pad_ned = est.position_ned_m
+        if d.source == "fix" and self.last_fix_ned_m is not None:
+            pad_ned = self.last_fix_ned_m
+        # a proportional position loop settles the velocity it must fly ÷ its gain beside its
+        # setpoint; to stay over the pad it must fly the pad's velocity plus its own velocity error
+        weight = self.filter.feedforward_weight(est.velocity_std_at_fix_mps)
+        must_fly = est.velocity_ned_mps * weight + error
+        must_fly[2] = 0.0
+        lead = must_fly * d.lead_s
+        return landing_target(t, pad_ned, nav, pos + lead, tel.attitude, self.pad_radius_m, self.target_frame)
 
     def _ingest(self, frame: FrameResult | None) -> UpdateResult | None:
         if frame is None or frame.fix is None:
