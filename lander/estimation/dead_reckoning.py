@@ -6,7 +6,9 @@ GNSS, and jumps on a reset, so it is inconsistent with that velocity.  Placing t
 *dead-reckoned position + camera offset* instead makes the filtered pad velocity *pad velocity +
 velocity error*: fed forward, it cancels the error exactly, the relative velocity is the true one,
 and position resets never reach the relative loop.  Absolute tasks (geofence, search waypoint,
-altitude holds) keep the autopilot's position.
+altitude holds) keep the autopilot's position.  With estimator.autopilot_velocity_error on, the
+velocity integrated is the autopilot's less the error observed (velocity_error.py), and only what
+the observer misses is left for the filter's velocity to carry.
 """
 
 from __future__ import annotations
