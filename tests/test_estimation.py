@@ -263,3 +263,18 @@ def test_in_closed_loop_the_observer_follows_the_simulated_autopilots_velocity_e
     rms_truth = float(np.sqrt(np.mean(np.square(truths))))
     assert rms_miss < 0.75 * rms_truth  # measured 0.16 against 0.25 m/s (the 0.02 m position noise)
     assert added and max(added) < 1e-9  # and it is what the setpoint carries over the controller's
+
+
+def test_a_telemetry_gap_restarts_the_observer_and_keeps_its_estimate() -> None:
+    from lander.config import VelocityErrorConfig
+    from lander.estimation.velocity_error import VelocityErrorObserver
+
+    observer = VelocityErrorObserver(VelocityErrorConfig(enabled=True))
+    for i in range(200):  # 4 s at 50 Hz, reported 0.2 m/s north while standing still
+        observer.update(i / 50.0, np.zeros(3), np.array([0.2, 0.0, 0.0]))
+    before = observer.error_ned_mps()
+    assert before[0] == pytest.approx(0.2, abs=0.01)
+    # the link is out for 2 s while the position moved 3 m: no velocity error explains that
+    after = observer.update(6.0, np.array([3.0, 0.0, 0.0]), np.array([0.2, 0.0, 0.0]))
+    assert np.allclose(after, before)
+    assert np.isfinite(observer.update(6.02, np.array([3.0, 0.0, 0.0]), np.array([0.2, 0.0, 0.0]))).all()
