@@ -36,6 +36,7 @@ from lander.camera.base import CameraError, FrameSource
 from lander.camera.capture import CameraCapture, CameraHealth
 from lander.clock import Clock, MonotonicClock
 from lander.config import AbortAction, MissionConfig
+from lander.control.delegate import lead_advice
 from lander.fsm import TERMINAL, Event, Phase
 from lander.perception.frame import FrameResult, Perception, TrackingPerception
 from lander.pipeline import LandingPipeline, TickInputs
@@ -253,7 +254,10 @@ class Flight:
         ready.result()  # raises the vehicle's not-ready error
         if m.controller.mode == "delegate":
             # before take-off: a precision landing that cannot work must not be flown to
-            await vehicle.check_precision_landing()
+            params = await vehicle.check_precision_landing()
+            advice = lead_advice(m.controller.delegate.lead_s, params)
+            if advice is not None:
+                log.warning("delegate lead", advice=advice)
         source = await asyncio.to_thread(self._open_camera)  # off the loop: building one is not free
         self.capture = CameraCapture(
             source,

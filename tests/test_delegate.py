@@ -277,3 +277,13 @@ def test_the_target_leads_an_autopilot_whose_velocity_estimate_is_off() -> None:
     median_led = float(np.median(off_m["led"]))
     assert median_plain == pytest.approx(0.15, abs=0.05)  # error ÷ gain beside the pad
     assert median_led < 0.05
+
+
+def test_a_lead_that_does_not_undo_the_autopilots_position_gain_is_pointed_out() -> None:
+    from lander.control.delegate import lead_advice
+
+    assert lead_advice(1.05, {"MPC_XY_P": 0.95}) is None  # 1 / 0.95
+    assert lead_advice(0.0, {"MPC_XY_P": 1.8}) is None  # no lead asked for
+    assert lead_advice(1.05, {"PLND_TYPE": 1.0}) is None  # an autopilot without the parameter
+    advice = lead_advice(1.05, {"MPC_XY_P": 1.8})
+    assert advice is not None and "0.56 s" in advice and "MPC_XY_P is 1.8" in advice

@@ -67,6 +67,7 @@ _PARAMS = {
     "COM_DISARM_LAND": "disarm_after_land_s",
     "COM_OF_LOSS_T": "offboard_loss_timeout_s",
     "MPC_XY_VEL_MAX": "max_speed_mps",
+    "MPC_XY_P": "hold_kp_per_s",
     "PLD_BTOUT": "precland_target_timeout_s",
     "PLD_HACC_RAD": "precland_acceptance_radius_m",
     "PLD_SRCH_ALT": "precland_search_altitude_m",

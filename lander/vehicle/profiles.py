@@ -109,6 +109,7 @@ PX4 = AutopilotProfile(
         ("PLD_SRCH_ALT", None),
         ("PLD_SRCH_TOUT", None),
         ("PLD_MAX_SRCH", None),
+        ("MPC_XY_P", None),  # its position loop's gain: what controller.delegate.lead_s should undo
     ),
 )
 
