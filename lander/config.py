@@ -313,11 +313,24 @@ class MotionModel(StrEnum):
 
 
 class VelocityErrorConfig(_Model):
-    """The autopilot's velocity error, observed from its velocity against its position
-    (estimation/velocity_error.py): taken out of the frame the pad lives in and added to every
-    horizontal setpoint, since the autopilot flies its setpoint minus that error."""
+    """The autopilot's velocity error, observed from its velocity against its position or against
+    the GNSS receiver's own velocity (estimation/velocity_error.py): taken out of the frame the pad
+    lives in and added to every horizontal setpoint, since the autopilot flies its setpoint minus
+    that error."""
 
     enabled: bool = Field(False, description="observe the error and correct for it")
+    source: Literal["position", "gnss"] = Field(
+        "position",
+        description="position: the velocity against the position's rate (any autopilot); gnss: the "
+        "velocity against the receiver's velocity in GPS_RAW_INT, low-passed (closer, where the "
+        "receiver's velocity is good: PX4 SIH 0.07 m/s white, docs/results.md)",
+    )
+    gnss_time_constant_s: PositiveFloat = Field(
+        0.25, description="gnss: the low-pass on velocity less receiver velocity, s"
+    )
+    gnss_max_age_s: PositiveFloat = Field(
+        1.0, description="gnss: with no receiver velocity newer than this the estimate decays to zero, s"
+    )
     natural_frequency_rad_s: PositiveFloat = Field(
         3.0, description="how fast the observer follows the error (its natural frequency), rad/s"
     )
@@ -466,6 +479,14 @@ class DelegateConfig(_Model):
         "this, s: a proportional position loop settles that velocity ÷ its gain beside its setpoint "
         "(PX4: 1 / MPC_XY_P); 0: off",
     )
+    trim_rate_per_s: NonNegFloat = Field(
+        0.0,
+        description="add the integral of the pad's measured horizontal offset from the vehicle to the "
+        "target at this rate, 1/s: what the lead leaves of a proportional loop's steady offset "
+        "(the autopilot's unobserved velocity error ÷ its gain) is trimmed away, as by a PI loop "
+        "around the autopilot's; 0: off",
+    )
+    trim_max_m: PositiveFloat = Field(0.5, description="the trim's bound, horizontal, m")
 
 
 class ControllerConfig(_Model):
@@ -942,6 +963,14 @@ class SimTelemetryConfig(_Model):
     ] = 0.41
     position_correction_time_constant_s: PositiveFloat = Field(
         1.8, description="what the position estimate took up is pulled back this fast, s"
+    )
+    # The GNSS receiver's own velocity (GPS_RAW_INT): on PX4 v1.17 SIH 8 Hz, 0.064-0.074 m/s
+    # white against the truth, no lag (docs/results.md)
+    gnss_rate_hz: Annotated[float, Field(gt=0.0, le=100.0)] = Field(
+        8.0, description="rate of the simulated receiver's velocity fixes, Hz"
+    )
+    gnss_velocity_noise_mps: NonNegFloat = Field(
+        0.07, description="white noise on the receiver's horizontal velocity, m/s"
     )
     # After contact the estimator recovers from the impact: PX4 v1.17 SIH's EKF2, resting on the
     # ground, reported a descent of up to 0.25-0.38 m/s (growing from about 0.1 at contact) while its

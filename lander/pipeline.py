@@ -16,7 +16,7 @@ from lander.config import AbortAction, MissionConfig
 from lander.control import make_controller
 from lander.control.base import Controller, ControlOutput, PhaseTargets, TargetKind, VehicleState
 from lander.control.contact import ContactDetector, OnTheRoof
-from lander.control.delegate import landing_target
+from lander.control.delegate import OffsetTrim, landing_target
 from lander.control.landing import (
     DescentGate,
     descent_speed_mps,
@@ -31,7 +31,7 @@ from lander.control.search import SearchFollower, footprint_m, pattern_points, p
 from lander.control.view import LeanModel, ViewLimit, lean_of, wide_axis_heading_deg, wide_axis_yaw_deg
 from lander.estimation.dead_reckoning import DeadReckoning
 from lander.estimation.target import PositionHistory, TargetEstimate, TargetFilter, UpdateResult
-from lander.estimation.velocity_error import VelocityErrorObserver
+from lander.estimation.velocity_error import make_velocity_error_observer
 from lander.frames import rot_from_rpy, wrap_angle_deg
 from lander.fsm import AIRBORNE, Event, Guards, Observations, Phase, StateMachine, Transition
 from lander.perception.frame import FrameResult
@@ -65,6 +65,8 @@ class TickRecord:
     dead_reckoned_ned_m: tuple[float, float, float] | None = None  # the position the pad is placed from
     # the autopilot's observed velocity error: out of the pad's frame, into every setpoint
     velocity_error_ne_mps: tuple[float, float] | None = None
+    # delegate mode: what the offset trim adds to the target (controller.delegate.trim_rate_per_s)
+    delegate_trim_ne_m: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -90,7 +92,7 @@ class LandingPipeline:
         self.filter = TargetFilter(mission.estimator)
         self.history = PositionHistory()  # dead-reckoned positions: the pad's frame
         self.dead_reckoning = DeadReckoning()
-        self.velocity_error = VelocityErrorObserver(mission.estimator.autopilot_velocity_error)
+        self.velocity_error = make_velocity_error_observer(mission.estimator.autopilot_velocity_error)
         self.controller: Controller = make_controller(mission.controller)
         g = mission.fsm.guards
         self.contact = ContactDetector(g)
@@ -118,6 +120,9 @@ class LandingPipeline:
             math.hypot(*mk.center_xy_m) + mk.side_m / math.sqrt(2.0) for mk in mission.pad.markers
         )
         frame = mission.controller.delegate.frame
+        self.trim = OffsetTrim(
+            mission.controller.delegate.trim_rate_per_s, mission.controller.delegate.trim_max_m
+        )
         self.target_frame = None if frame == "auto" else TargetFrame(frame)
 
     def _fix_age_s(self, now_s: float) -> float | None:
@@ -144,7 +149,7 @@ class LandingPipeline:
         if pos_ok:
             # from here on the velocity is the one the vehicle flies (the autopilot's, less its error),
             # and the pad's frame integrates that
-            error = self.velocity_error.update(tel.time_s, pos, vel)
+            error = self.velocity_error.observe(tel)
             vel = vel - error
             nav = self.dead_reckoning.update(tel.time_s, pos, vel)
             self.history.add(tel.time_s, nav)
@@ -199,6 +204,7 @@ class LandingPipeline:
             (float(error[0]), float(error[1]))
             if self.mission.estimator.autopilot_velocity_error.enabled
             else None,
+            (float(self.trim.trim_ne_m[0]), float(self.trim.trim_ne_m[1])) if target is not None else None,
         )
         return TickOutput(t, setpoint, command, self.fsm.phase, transition, record, target)
 
@@ -217,6 +223,7 @@ class LandingPipeline:
         if update is None or not update.accepted:
             return None
         d = self.mission.controller.delegate
+        trim = self.trim.update(t, est.position_ned_m[:2] - nav[:2])
         pad_ned = est.position_ned_m
         if d.source == "fix" and self.last_fix_ned_m is not None:
             pad_ned = self.last_fix_ned_m
@@ -225,8 +232,11 @@ class LandingPipeline:
         weight = self.filter.feedforward_weight(est.velocity_std_at_fix_mps)
         must_fly = est.velocity_ned_mps * weight + error
         must_fly[2] = 0.0
-        lead = must_fly * d.lead_s
-        return landing_target(t, pad_ned, nav, pos + lead, tel.attitude, self.pad_radius_m, self.target_frame)
+        shift = must_fly * d.lead_s
+        shift[:2] += trim
+        return landing_target(
+            t, pad_ned, nav, pos + shift, tel.attitude, self.pad_radius_m, self.target_frame
+        )
 
     def _ingest(self, frame: FrameResult | None) -> UpdateResult | None:
         if frame is None or frame.fix is None:
@@ -335,6 +345,7 @@ class LandingPipeline:
     def _enter(self, tr: Transition, pos: Vec, height_m: float | None) -> None:
         if tr.target is Phase.DELEGATED:
             self.delegated = True
+            self.trim.reset()
         if tr.target in (Phase.TRACK, Phase.LOST, Phase.SEARCH):
             self.hold_d_m = float(pos[2])
         floor = self.mission.fsm.lost_min_height_m

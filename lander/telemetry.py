@@ -42,6 +42,10 @@ class Telemetry:
     landed_state: LandedState
     flight_mode: FlightMode
     battery_fraction: float = 1.0
+    # the GNSS receiver's own horizontal velocity (GPS_RAW_INT: speed and course), north and east,
+    # and when its latest fix arrived on our clock; None: none seen
+    gnss_velocity_ne_mps: tuple[float, float] | None = None
+    gnss_time_s: float | None = None
 
 
 class Command(StrEnum):

@@ -287,3 +287,53 @@ def test_a_lead_that_does_not_undo_the_autopilots_position_gain_is_pointed_out()
     assert lead_advice(1.05, {"PLND_TYPE": 1.0}) is None  # an autopilot without the parameter
     advice = lead_advice(1.05, {"MPC_XY_P": 1.8})
     assert advice is not None and "0.56 s" in advice and "MPC_XY_P is 1.8" in advice
+
+
+def test_the_trim_takes_out_an_offset_the_autopilot_leaves_and_lander_does_not_observe() -> None:
+    """No observer, no lead: the stand-in's proportional loop settles its velocity error ÷ its
+    gain beside the target; integrating the pad's measured offset into the target takes that out.
+    (The simulated EKF's wandering error off: the constant one alone.)"""
+    biased = _delegate(velocity_bias_ned_mps=(0.15, 0.0))
+    assert biased.sim is not None
+    steady = biased.sim.telemetry.model_copy(update={"velocity_bias_std_mps": 0.0})
+    plain = biased.model_copy(update={"sim": biased.sim.model_copy(update={"telemetry": steady})})
+    trimmed_cfg = plain.controller.delegate.model_copy(update={"trim_rate_per_s": 0.5})
+    trimmed = plain.model_copy(
+        update={"controller": plain.controller.model_copy(update={"delegate": trimmed_cfg})}
+    )
+    off_m: dict[str, list[float]] = {"plain": [], "trimmed": []}
+    for name, mission in (("plain", plain), ("trimmed", trimmed)):
+        start_s: list[float] = []
+
+        def watch(
+            inputs: Any, out: Any, world: Any, name: str = name, start_s: list[float] = start_s
+        ) -> None:
+            if out.phase is Phase.DELEGATED and out.landing_target is not None:
+                start_s.append(inputs.time_s) if not start_s else None
+                if inputs.time_s - start_s[0] >= 3.0:  # the trim's integral has had its time
+                    q = world.quad.state.position_ned_m
+                    pad = world.robot.pad_center_ned_m()
+                    off_m[name].append(math.hypot(q[0] - pad[0], q[1] - pad[1]))
+
+        result = run_landing(mission, seed=1, on_tick=watch)
+        assert result.outcome == "landed"
+        assert len(off_m[name]) > 50
+    assert float(np.median(off_m["plain"])) == pytest.approx(0.15, abs=0.05)
+    assert float(np.median(off_m["trimmed"])) < 0.05
+
+
+def test_the_trim_integrates_fixes_only_and_is_bounded() -> None:
+    from lander.control.delegate import OffsetTrim
+
+    trim = OffsetTrim(rate_per_s=0.5, max_m=0.3)
+    assert not np.any(trim.update(0.0, np.array([0.2, -0.1])))  # the first fix starts it
+    assert trim.update(0.1, np.array([0.2, -0.1])) == pytest.approx([0.01, -0.005])
+    assert trim.update(1.1, np.array([0.2, -0.1])) == pytest.approx([0.01, -0.005])  # a gap adds nothing
+    for i in range(200):
+        trim.update(1.2 + 0.1 * i, np.array([1.0, 0.0]))
+    assert float(np.linalg.norm(trim.trim_ne_m)) == pytest.approx(0.3)
+    trim.reset()
+    assert not np.any(trim.trim_ne_m) and not np.any(trim.update(50.0, np.array([1.0, 0.0])))
+    off = OffsetTrim(rate_per_s=0.0, max_m=0.3)
+    for i in range(20):
+        assert not np.any(off.update(0.1 * i, np.array([1.0, 1.0])))

@@ -278,3 +278,81 @@ def test_a_telemetry_gap_restarts_the_observer_and_keeps_its_estimate() -> None:
     after = observer.update(6.0, np.array([3.0, 0.0, 0.0]), np.array([0.2, 0.0, 0.0]))
     assert np.allclose(after, before)
     assert np.isfinite(observer.update(6.02, np.array([3.0, 0.0, 0.0]), np.array([0.2, 0.0, 0.0]))).all()
+
+
+def _gnss_run(
+    error_ne_mps: tuple[float, float], seconds: float, gnss_until_s: float | None = None
+) -> list[tuple[float, np.ndarray]]:
+    """50 Hz telemetry reporting the true velocity plus ``error_ne_mps``; an 8 Hz receiver
+    reporting it with PX4 SIH's 0.07 m/s noise (until ``gnss_until_s``)."""
+    from lander.config import VelocityErrorConfig
+    from lander.estimation.velocity_error import make_velocity_error_observer
+    from lander.frames import Attitude
+    from lander.telemetry import FlightMode, LandedState, Telemetry
+
+    observer = make_velocity_error_observer(VelocityErrorConfig(enabled=True, source="gnss"))
+    rng = np.random.default_rng(5)
+    fix: tuple[float, tuple[float, float]] | None = None
+    out = []
+    for i in range(int(seconds * 50)):
+        t = i / 50.0
+        v_true = np.array([1.0 * math.cos(0.5 * t), 0.5, 0.0])
+        if (gnss_until_s is None or t < gnss_until_s) and (fix is None or t - fix[0] >= 0.125 - 1e-9):
+            g = v_true[:2] + rng.normal(0.0, 0.07, 2)
+            fix = (t, (float(g[0]), float(g[1])))
+        tel = Telemetry(
+            time_s=t,
+            position_ned_m=(0.0, 0.0, -4.0),
+            velocity_ned_mps=(v_true[0] + error_ne_mps[0], v_true[1] + error_ne_mps[1], 0.0),
+            attitude=Attitude(0.0, 0.0, 0.0),
+            armed=True,
+            landed_state=LandedState.IN_AIR,
+            flight_mode=FlightMode.OFFBOARD,
+            gnss_velocity_ne_mps=None if fix is None else fix[1],
+            gnss_time_s=None if fix is None else fix[0],
+        )
+        out.append((t, observer.observe(tel)))
+    return out
+
+
+def test_the_autopilots_velocity_error_is_read_against_the_receivers_velocity() -> None:
+    run = _gnss_run((0.25, -0.15), seconds=12.0)
+    settled = np.array([e[:2] for t, e in run if t >= 1.5])
+    assert np.abs(settled.mean(axis=0) - (0.25, -0.15)).max() < 0.03
+    # the receiver's noise, low-passed over 0.25 s: measured 0.02-0.03 m/s per axis
+    assert float(np.abs(settled - (0.25, -0.15)).max()) < 0.12
+    assert all(e[2] == 0.0 for _, e in run)
+
+
+def test_without_fresh_receiver_velocity_the_read_error_decays_to_nothing() -> None:
+    run = _gnss_run((0.3, 0.0), seconds=6.0, gnss_until_s=3.0)
+    at = {round(t, 2): e for t, e in run}
+    assert at[2.98][0] == pytest.approx(0.3, abs=0.06)
+    assert at[3.5][0] == pytest.approx(at[2.98][0], abs=1e-9)  # held while the last fix is young
+    assert abs(at[5.98][0]) < 0.02  # then let go: the autopilot's own velocity is trusted again
+
+
+def test_in_closed_loop_the_receiver_reads_the_simulated_error_closer_than_the_position() -> None:
+    """The 2 m/s circle, both observers on the same seed: the simulated EKF's error as each reads it."""
+    from pathlib import Path
+
+    from lander.config import load_mission
+    from lander.sim.lockstep import run_landing
+
+    base = load_mission(Path(__file__).resolve().parents[1] / "missions/hard_circle_2mps.yaml")
+    rms: dict[str, float] = {}
+    for source in ("position", "gnss"):
+        cfg = base.estimator.autopilot_velocity_error.model_copy(update={"source": source})
+        mission = base.model_copy(
+            update={"estimator": base.estimator.model_copy(update={"autopilot_velocity_error": cfg})}
+        )
+        misses: list[float] = []
+
+        def watch(inputs: Any, out: Any, world: Any, misses: list[float] = misses) -> None:
+            seen = out.record.velocity_error_ne_mps
+            if seen is not None and not world.quad.state.on_ground and inputs.time_s >= 2.0:
+                misses.append(float(np.hypot(*(np.asarray(seen) - world.estimator_velocity_error()[:2]))))
+
+        assert run_landing(mission, seed=0, on_tick=watch).outcome == "landed"
+        rms[source] = float(np.sqrt(np.mean(np.square(misses))))
+    assert rms["gnss"] < 0.85 * rms["position"], rms  # measured 0.112 against 0.156 m/s

@@ -122,6 +122,10 @@ def test_lands_on_a_stationary_pad_and_records_every_tick(tmp_path: Path) -> Non
         reader = make_reader(f)
         ticks = [m for _, ch, m in reader.iter_messages(topics=["/tick"])]
     assert len(ticks) == summary.ticks == flight._ticks
+    # the receiver's own velocity came down the link too (GPS_RAW_INT), a new fix at its 8 Hz
+    fixes = {json.loads(m.data)["telemetry"]["gnss_time_s"] for m in ticks} - {None}
+    flown_s = json.loads(ticks[-1].data)["time_s"] - json.loads(ticks[0].data)["time_s"]
+    assert len(fixes) == pytest.approx(8.0 * flown_s, rel=0.2)
     # what recording cost the flight is measured over the same ticks as the flight's own CPU
     assert summary.cpu_per_tick_s is not None and summary.recorder_cpu_per_tick_s is not None
     assert 0.0 < summary.recorder_cpu_per_tick_s < summary.cpu_per_tick_s
@@ -432,3 +436,16 @@ def test_an_estimate_that_reads_a_descent_on_the_pad_does_not_block_the_forced_d
     assert not any(t["event"] == "disarm_timeout" for t in summary.transitions)
     # the estimate did read a descent on the pad, to the end
     assert _fake(flight).px4.telemetry_state.velocity_ned_mps[2] > 0.25
+
+
+def test_the_receivers_velocity_is_read_from_speed_and_course() -> None:
+    from lander.vehicle.mavsdk_vehicle import gnss_velocity_ne_mps
+
+    north_east = gnss_velocity_ne_mps({"fix_type": 3, "vel": 100, "cog": 4500})
+    assert north_east == pytest.approx((math.sqrt(0.5), math.sqrt(0.5)))
+    assert gnss_velocity_ne_mps({"fix_type": 3, "vel": 50, "cog": 27000}) == pytest.approx((0.0, -0.5))
+    assert gnss_velocity_ne_mps({"fix_type": 3, "vel": 0, "cog": 65535}) == (0.0, 0.0)  # at rest
+    assert gnss_velocity_ne_mps({"fix_type": 2, "vel": 50, "cog": 0}) is None  # no 3D fix
+    assert gnss_velocity_ne_mps({"fix_type": 3, "vel": 65535, "cog": 0}) is None  # speed unknown
+    assert gnss_velocity_ne_mps({"fix_type": 3, "vel": 50, "cog": 65535}) is None  # course unknown
+    assert gnss_velocity_ne_mps({"fix_type": 3}) is None

@@ -502,6 +502,7 @@ def test_json_records_are_strict_json_and_carry_nan_back() -> None:
     """NaN (an attitude not yet received) is written as null, which strict readers accept and
     replay reads back as NaN; every other float comes back bit for bit."""
     import math
+    from dataclasses import replace
 
     import numpy as np
 
@@ -534,6 +535,13 @@ def test_json_records_are_strict_json_and_carry_nan_back() -> None:
         tel.velocity_ned_mps,
     )
     assert math.copysign(1.0, back.velocity_ned_mps[2]) == -1.0
+    assert back.gnss_velocity_ne_mps is None and back.gnss_time_s is None
+    # the receiver's velocity and its time come back too; a log written before them reads as none
+    with_gnss = replace(tel, gnss_velocity_ne_mps=(0.1 + 0.2, -1.0 / 3.0), gnss_time_s=12.5)
+    back = telemetry_from_json(decode_json(encode_json(telemetry_to_json(with_gnss))))
+    assert (back.gnss_velocity_ne_mps, back.gnss_time_s) == ((0.1 + 0.2, -1.0 / 3.0), 12.5)
+    old_log = {k: v for k, v in telemetry_to_json(with_gnss).items() if not k.startswith("gnss")}
+    assert telemetry_from_json(old_log).gnss_velocity_ne_mps is None
 
 
 def test_an_mjpeg_cameras_own_jpegs_are_recorded_and_replay_exactly(tmp_path: Path) -> None:

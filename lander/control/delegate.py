@@ -34,6 +34,38 @@ def lead_advice(lead_s: float, params: dict[str, float]) -> str | None:
     )
 
 
+class OffsetTrim:
+    """An integral of the pad's measured horizontal offset from the vehicle, added to the target.
+
+    A proportional position loop (PX4's) flies its setpoint minus whatever its own velocity is
+    biased by, and so settles that bias ÷ its gain beside the pad; the lead takes out the part
+    lander observes, this takes out the rest, as the integral of a PI loop would.  Integrated on
+    accepted fixes only (a gap of more than ``max_gap_s`` adds nothing), bounded by ``max_m``.
+    """
+
+    def __init__(self, rate_per_s: float, max_m: float, max_gap_s: float = 0.25) -> None:
+        self.rate_per_s = rate_per_s
+        self.max_m = max_m
+        self.max_gap_s = max_gap_s
+        self.trim_ne_m = np.zeros(2)
+        self.last_time_s: float | None = None
+
+    def reset(self) -> None:
+        self.trim_ne_m = np.zeros(2)
+        self.last_time_s = None
+
+    def update(self, time_s: float, offset_ne_m: Vec) -> Vec:
+        """The trim after a fix that puts the pad ``offset_ne_m`` from the vehicle (north, east)."""
+        if self.rate_per_s > 0.0 and self.last_time_s is not None and np.all(np.isfinite(offset_ne_m)):
+            dt = time_s - self.last_time_s
+            if 0.0 < dt <= self.max_gap_s:
+                trim = self.trim_ne_m + self.rate_per_s * dt * np.asarray(offset_ne_m[:2], np.float64)
+                norm = float(np.linalg.norm(trim))
+                self.trim_ne_m = trim * (self.max_m / norm) if norm > self.max_m else trim
+        self.last_time_s = time_s
+        return self.trim_ne_m
+
+
 def landing_target(
     time_s: float,
     pad_ned_m: Vec,

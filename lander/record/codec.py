@@ -52,11 +52,14 @@ def telemetry_to_json(t: Telemetry) -> dict[str, Any]:
         "landed_state": t.landed_state.value,
         "flight_mode": t.flight_mode.value,
         "battery_fraction": t.battery_fraction,
+        "gnss_velocity_ne_mps": None if t.gnss_velocity_ne_mps is None else list(t.gnss_velocity_ne_mps),
+        "gnss_time_s": t.gnss_time_s,
     }
 
 
 def telemetry_from_json(d: dict[str, Any]) -> Telemetry:
     p, v, a = d["position_ned_m"], d["velocity_ned_mps"], d["attitude_rpy_rad"]
+    g = d.get("gnss_velocity_ne_mps")
     return Telemetry(
         time_s=_num(d["time_s"]),
         position_ned_m=(_num(p[0]), _num(p[1]), _num(p[2])),
@@ -66,6 +69,9 @@ def telemetry_from_json(d: dict[str, Any]) -> Telemetry:
         landed_state=LandedState(d["landed_state"]),
         flight_mode=FlightMode(d["flight_mode"]),
         battery_fraction=_num(d["battery_fraction"]),
+        # absent from logs written before GNSS velocity was recorded
+        gnss_velocity_ne_mps=None if g is None else (_num(g[0]), _num(g[1])),
+        gnss_time_s=None if d.get("gnss_time_s") is None else _num(d["gnss_time_s"]),
     )
 
 

@@ -233,6 +233,11 @@ _TELEMETRY_PROPS = {
     "landed_state": _str("the autopilot's landed state"),
     "flight_mode": _str("the autopilot's flight mode"),
     "battery_fraction": _num("battery remaining, 0-1"),
+    "gnss_velocity_ne_mps": {
+        **_vec(2, "the GNSS receiver's own velocity, north and east, m/s"),
+        "type": ["array", "null"],
+    },
+    "gnss_time_s": _num("when the receiver's latest velocity arrived, s"),
 }
 _SETPOINT = _obj(
     "a velocity setpoint",
@@ -328,6 +333,10 @@ LANDER: dict[str, Schema] = {
                 **_vec(
                     2, "the autopilot's observed velocity error, north and east, m/s (added to the setpoint)"
                 ),
+                "type": ["array", "null"],
+            },
+            "delegate_trim_ne_m": {
+                **_vec(2, "delegate mode: the offset trim added to the target, north and east, m"),
                 "type": ["array", "null"],
             },
             "velocity_ned_mps": _vec(3, "the controller's velocity output, NED, m/s"),

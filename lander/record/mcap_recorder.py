@@ -593,6 +593,7 @@ class McapRecorder:
             "velocity_error_ne_mps": None
             if rec.velocity_error_ne_mps is None
             else list(rec.velocity_error_ne_mps),
+            "delegate_trim_ne_m": None if rec.delegate_trim_ne_m is None else list(rec.delegate_trim_ne_m),
         }
         if c is not None:
             internals["velocity_ned_mps"] = list(c.velocity_ned_mps)

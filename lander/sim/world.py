@@ -35,6 +35,9 @@ class World:
         self.sim = sim
         self.faults = faults or FaultSchedule(sim.faults)
         self.rng = np.random.default_rng(seed)
+        # the receiver's noise draws from its own stream, so it leaves every other draw as it was
+        self.gnss_rng = np.random.default_rng((seed, 24))
+        self.gnss: tuple[float, tuple[float, float]] | None = None  # the latest fix: time, north/east
         start = np.array(sim.uav.start_ned_m, np.float64)
         on_ground = start[2] >= -sim.uav.leg_height_m - 1e-6
         if on_ground:
@@ -141,6 +144,17 @@ class World:
         since = self.on_ground_since_s
         return since is not None and self.time_s - since >= self.sim.autopilot.land_detect_delay_s
 
+    def gnss_velocity(self) -> tuple[float, tuple[float, float]]:
+        """The receiver's latest velocity fix (when, north/east m/s): the truth plus its noise, a new
+        one each 1 / sim.telemetry.gnss_rate_hz."""
+        t = self.sim.telemetry
+        if self.gnss is None or self.time_s - self.gnss[0] >= 1.0 / t.gnss_rate_hz - 1e-9:
+            v = self.quad.state.velocity_ned_mps[
+                :2
+            ] + t.gnss_velocity_noise_mps * self.gnss_rng.standard_normal(2)
+            self.gnss = (self.time_s, (float(v[0]), float(v[1])))
+        return self.gnss
+
     def telemetry(self, dt_since_last_s: float) -> Telemetry:
         t = self.sim.telemetry
         q = self.quad.state
@@ -164,6 +178,7 @@ class World:
             pos[2] += t.contact_position_sink_mps * resting_s
         roll, pitch = q.tilt()
         noise = np.radians(t.attitude_noise_deg) * self.rng.standard_normal(3)
+        gnss = self.gnss_velocity()
         return Telemetry(
             time_s=self.time_s,
             position_ned_m=(float(pos[0]), float(pos[1]), float(pos[2])),
@@ -173,6 +188,8 @@ class World:
             landed_state=LandedState.ON_GROUND if self.land_detected() else LandedState.IN_AIR,
             flight_mode=self.flight_mode,
             battery_fraction=self.battery,
+            gnss_velocity_ne_mps=gnss[1],
+            gnss_time_s=gnss[0],
         )
 
     def camera_view(self) -> CameraView:

@@ -63,6 +63,27 @@ _COMMAND_TIMEOUT_S = 10.0
 _mavsdk_log = structlog.get_logger("mavsdk")
 
 
+GPS_RAW_INT = 24
+_UNKNOWN_U16 = 65535
+
+
+def gnss_velocity_ne_mps(fields: dict[str, Any]) -> tuple[float, float] | None:
+    """The receiver's horizontal velocity from GPS_RAW_INT's speed (cm/s) and course (cdeg);
+    None without a 3D fix or when either is unknown (UINT16_MAX)."""
+    try:
+        fix, speed_cm_s, course_cdeg = int(fields["fix_type"]), int(fields["vel"]), int(fields["cog"])
+    except (KeyError, TypeError, ValueError):
+        return None
+    if fix < 3 or speed_cm_s == _UNKNOWN_U16:
+        return None
+    if speed_cm_s == 0:
+        return (0.0, 0.0)  # at rest a receiver may leave its course unknown
+    if course_cdeg == _UNKNOWN_U16:
+        return None
+    speed_mps, course_rad = speed_cm_s / 100.0, math.radians(course_cdeg / 100.0)
+    return (speed_mps * math.cos(course_rad), speed_mps * math.sin(course_rad))
+
+
 def _route_mavsdk_log(level: LogLevel, message: str, file: str | None, line: int) -> bool:
     # MAVSDK's own lines go through our logging (debug chatter dropped), not raw to stdout.
     if level >= LogLevel.WARN:
@@ -98,6 +119,9 @@ class MavsdkVehicle:
         self._landed = LandedState.UNKNOWN
         self._mode = FlightMode.OTHER
         self._battery_fraction = 1.0
+        self._gnss_velocity: tuple[float, float] | None = None  # the receiver's own, north/east
+        self._gnss_s: float | None = None  # when its latest new fix arrived (our clock)
+        self._gnss_fix_us: int | None = None  # that fix's own stamp: a repeat is not a new fix
         self._armable = False
         self._position_ok = False
         self._last_message_s: float | None = None
@@ -188,6 +212,8 @@ class MavsdkVehicle:
             except (TimeoutError, Exception) as exc:  # a refused rate is not fatal
                 log.warning("telemetry rate not set", stream=name, error=str(exc) or type(exc).__name__)
         # what MAVSDK does not ask for itself (ArduPilot: SYS_STATUS, behind is_armable)
+        if not await self._set_interval(GPS_RAW_INT, 10.0):
+            log.warning("telemetry rate not set", message_id=GPS_RAW_INT)
         for message_id, hz in self.profile.streams_hz:
             if not await self._set_interval(message_id, hz):
                 log.warning("telemetry rate not set", message_id=message_id)
@@ -239,6 +265,8 @@ class MavsdkVehicle:
             group.create_task(self._follow(tel.subscribe_flight_mode(), self._on_mode))
             group.create_task(self._follow(tel.subscribe_battery(), self._on_battery))
             group.create_task(self._follow(tel.subscribe_health(), self._on_health))
+            assert self._direct is not None
+            group.create_task(self._follow(self._direct.subscribe_message("GPS_RAW_INT"), self._on_gps_raw))
             if self._truth_requested:
                 assert self._direct is not None
                 stream = self._direct.subscribe_message(self.profile.truth_message)
@@ -280,6 +308,21 @@ class MavsdkVehicle:
     def _on_health(self, health: Any) -> None:
         self._armable = bool(health.is_armable)
         self._position_ok = bool(health.is_local_position_ok)
+
+    def _on_gps_raw(self, message: Any) -> None:
+        if message.system_id != self.system_id:
+            return
+        try:
+            fields = json.loads(message.fields_json)
+            fix_us = int(fields["time_usec"])
+        except (KeyError, TypeError, ValueError):
+            return
+        velocity = gnss_velocity_ne_mps(fields)
+        if velocity is None or fix_us == self._gnss_fix_us:
+            return
+        self._gnss_fix_us = fix_us
+        self._gnss_velocity = velocity
+        self._gnss_s = self._clock.now_s()
 
     def _on_truth(self, message: Any) -> None:
         if message.system_id != self.system_id:
@@ -357,6 +400,8 @@ class MavsdkVehicle:
             landed_state=self._landed,
             flight_mode=self._mode,
             battery_fraction=self._battery_fraction,
+            gnss_velocity_ne_mps=self._gnss_velocity,
+            gnss_time_s=self._gnss_s,
         )
 
     def last_message_s(self) -> float | None:
