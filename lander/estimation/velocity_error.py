@@ -47,18 +47,23 @@ def make_velocity_error_observer(cfg: VelocityErrorConfig) -> VelocityErrorSourc
     return GnssVelocityErrorObserver(cfg) if cfg.source == "gnss" else VelocityErrorObserver(cfg)
 
 
-class VelocityErrorObserver:
-    """The error read from the reported velocity against the reported position's rate."""
-
+class _Observer:
     def __init__(self, cfg: VelocityErrorConfig) -> None:
         self.cfg = cfg
         self.error_ne_mps = np.zeros(2)
-        self._position_ne_m: Vec | None = None
         self._time_s: float | None = None
 
     def error_ned_mps(self) -> Vec:
         """The horizontal velocity error now (down: none estimated), m/s."""
         return np.array([self.error_ne_mps[0], self.error_ne_mps[1], 0.0])
+
+
+class VelocityErrorObserver(_Observer):
+    """The error read from the reported velocity against the reported position's rate."""
+
+    def __init__(self, cfg: VelocityErrorConfig) -> None:
+        super().__init__(cfg)
+        self._position_ne_m: Vec | None = None
 
     def observe(self, tel: Telemetry) -> Vec:
         return self.update(
@@ -93,36 +98,33 @@ class VelocityErrorObserver:
         return self.error_ned_mps()
 
 
-class GnssVelocityErrorObserver:
+class GnssVelocityErrorObserver(_Observer):
     """The error read as the reported velocity less the GNSS receiver's, low-passed: one step per
     new receiver velocity, paired with the reported velocity of the same tick (both arrive within
     a few milliseconds of their samples).  With no fresh receiver velocity the estimate decays."""
 
     def __init__(self, cfg: VelocityErrorConfig) -> None:
-        self.cfg = cfg
-        self.error_ne_mps = np.zeros(2)
+        super().__init__(cfg)
         self._gnss_time_s: float | None = None
-        self._time_s: float | None = None
-
-    def error_ned_mps(self) -> Vec:
-        return np.array([self.error_ne_mps[0], self.error_ne_mps[1], 0.0])
 
     def observe(self, tel: Telemetry) -> Vec:
         if not self.cfg.enabled:
             return self.error_ned_mps()
         tau = self.cfg.gnss_time_constant_s
-        g, gt = tel.gnss_velocity_ne_mps, tel.gnss_time_s
-        fresh = g is not None and gt is not None and math.isfinite(g[0]) and math.isfinite(g[1])
-        if fresh and gt is not None and tel.time_s - gt > self.cfg.gnss_max_age_s:
-            fresh = False
-        if fresh and g is not None and gt is not None and gt != self._gnss_time_s:
-            dt = tau if self._gnss_time_s is None else min(gt - self._gnss_time_s, 4.0 * tau)
-            self._gnss_time_s = gt
-            if dt > 0.0:
-                innovation = np.asarray(tel.velocity_ned_mps[:2], np.float64) - np.asarray(g, np.float64)
-                step = (1.0 - math.exp(-dt / tau)) * (innovation - self.error_ne_mps)
-                self.error_ne_mps = _bounded(self.error_ne_mps + step, self.cfg.max_mps)
-        elif not fresh and self._time_s is not None:
+        g, fix_s = tel.gnss_velocity_ne_mps, tel.gnss_time_s
+        if g is None or fix_s is None or not (math.isfinite(g[0]) and math.isfinite(g[1])):
+            fix_s = None
+        elif tel.time_s - fix_s > self.cfg.gnss_max_age_s:
+            fix_s = None  # stale
+        if g is not None and fix_s is not None:
+            if fix_s != self._gnss_time_s:  # a new fix: one step of the low-pass
+                dt = tau if self._gnss_time_s is None else min(fix_s - self._gnss_time_s, 4.0 * tau)
+                self._gnss_time_s = fix_s
+                if dt > 0.0:
+                    innovation = np.asarray(tel.velocity_ned_mps[:2], np.float64) - np.asarray(g, np.float64)
+                    step = (1.0 - math.exp(-dt / tau)) * (innovation - self.error_ne_mps)
+                    self.error_ne_mps = _bounded(self.error_ne_mps + step, self.cfg.max_mps)
+        elif self._time_s is not None:
             # no receiver velocity to read it from: trust the autopilot's own again, gradually
             dt = max(tel.time_s - self._time_s, 0.0)
             self.error_ne_mps = self.error_ne_mps * math.exp(-dt / tau)

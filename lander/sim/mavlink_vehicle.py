@@ -386,7 +386,8 @@ class FakeVehicle(asyncio.DatagramProtocol):
         elif msg_id == mavlink.MAVLINK_MSG_ID_GPS_RAW_INT:
             lat, lon, alt = ned_to_geodetic(tel.position_ned_m, origin)
             # the receiver's own fix: its velocity as speed and course, stamped when it was taken
-            fix_s, (vn, ve) = tel.gnss_time_s or px4.time_s, tel.gnss_velocity_ne_mps or (0.0, 0.0)
+            fix_s = px4.time_s if tel.gnss_time_s is None else tel.gnss_time_s
+            vn, ve = tel.gnss_velocity_ne_mps or (0.0, 0.0)
             cog_cdeg = int(round(math.degrees(math.atan2(ve, vn)) % 360.0 * 100)) % 36000
             mav.gps_raw_int_send(
                 int(fix_s * 1e6),

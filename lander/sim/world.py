@@ -149,9 +149,8 @@ class World:
         one each 1 / sim.telemetry.gnss_rate_hz."""
         t = self.sim.telemetry
         if self.gnss is None or self.time_s - self.gnss[0] >= 1.0 / t.gnss_rate_hz - 1e-9:
-            v = self.quad.state.velocity_ned_mps[
-                :2
-            ] + t.gnss_velocity_noise_mps * self.gnss_rng.standard_normal(2)
+            truth = self.quad.state.velocity_ned_mps[:2]
+            v = truth + t.gnss_velocity_noise_mps * self.gnss_rng.standard_normal(2)
             self.gnss = (self.time_s, (float(v[0]), float(v[1])))
         return self.gnss
 

@@ -268,7 +268,6 @@ class MavsdkVehicle:
             assert self._direct is not None
             group.create_task(self._follow(self._direct.subscribe_message("GPS_RAW_INT"), self._on_gps_raw))
             if self._truth_requested:
-                assert self._direct is not None
                 stream = self._direct.subscribe_message(self.profile.truth_message)
                 group.create_task(self._follow(stream, self._on_truth))
 
