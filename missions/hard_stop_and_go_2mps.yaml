@@ -8,6 +8,11 @@ fsm:
 # (1.2 -> 0.8 s): 12/20 -> 20/20 on seeds 0-19, 14/40 -> 34/40 on seeds 20-59 (docs/results.md)
 estimator:
   process_jerk_std_mps3: 5.0
+  # the simulated EKF's velocity error read against the receiver's velocity and flown out:
+  # 18/20 -> 19/20 on seeds 0-19, p95 0.173 -> 0.130 m (docs/results.md)
+  autopilot_velocity_error:
+    enabled: true
+    source: gnss
 controller:
   accel_feedforward_s: 0.8
 sim:

@@ -21,6 +21,9 @@ controller:
   max_horizontal_speed_mps: 5.0
   delegate:
     lead_s: 1.05  # 1 / MPC_XY_P (0.95): PX4's position loop settles velocity ÷ gain off its target
+    # and what the lead leaves (EKF2's velocity error the observer misses) integrated away on the
+    # camera: stationary pad 13/15 -> 15/15 landed, p50 0.134 -> 0.086 m (docs/results.md)
+    trim_rate_per_s: 0.5
 fsm:
   search_altitude_m: 6.0
   geofence_radius_m: 150.0
