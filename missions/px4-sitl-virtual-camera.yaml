@@ -22,7 +22,7 @@ controller:
   delegate:
     lead_s: 1.05  # 1 / MPC_XY_P (0.95): PX4's position loop settles velocity ÷ gain off its target
     # and what the lead leaves (EKF2's velocity error the observer misses) integrated away on the
-    # camera: stationary pad 13/15 -> 15/15 landed, p50 0.134 -> 0.086 m (docs/results.md)
+    # camera: stationary pad 13/15 -> 20/20 landed, p50 0.134 -> 0.093 m (docs/results.md)
     trim_rate_per_s: 0.5
 fsm:
   search_altitude_m: 6.0

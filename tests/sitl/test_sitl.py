@@ -165,6 +165,6 @@ def test_px4_precision_landing_takes_lander_targets_and_lands(px4: SitlInstall, 
     assert "Precland: switching to descend" in log, why  # PX4 took the targets: it descended over them
     assert "unsupported" not in log, why  # in the one frame v1.17 takes
     # PX4's precision landing is less precise than lander's descent on this SITL: stock 0.17-0.58 m
-    # over 6 flights; with the mission's lead and trim 0.013-0.189 m over 15 (docs/results.md).
+    # over 6 flights; with the mission's lead and trim 0.013-0.189 m over 20 (docs/results.md).
     # This bounds what it lands by, not where lander would
     assert float(summary["touchdown_error_m"]) <= 0.35, why
