@@ -13,6 +13,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from lander.control.pid import limit_norm
 from lander.frames import Attitude, rot_from_rpy
 from lander.telemetry import LandingTarget, TargetFrame
 
@@ -59,9 +60,13 @@ class OffsetTrim:
         if self.rate_per_s > 0.0 and self.last_time_s is not None and np.all(np.isfinite(offset_ne_m)):
             dt = time_s - self.last_time_s
             if 0.0 < dt <= self.max_gap_s:
-                trim = self.trim_ne_m + self.rate_per_s * dt * np.asarray(offset_ne_m[:2], np.float64)
-                norm = float(np.linalg.norm(trim))
-                self.trim_ne_m = trim * (self.max_m / norm) if norm > self.max_m else trim
+                step = self.rate_per_s * dt
+                n, e, _ = limit_norm(
+                    float(self.trim_ne_m[0] + step * offset_ne_m[0]),
+                    float(self.trim_ne_m[1] + step * offset_ne_m[1]),
+                    self.max_m,
+                )
+                self.trim_ne_m = np.array([n, e])
         self.last_time_s = time_s
         return self.trim_ne_m
 

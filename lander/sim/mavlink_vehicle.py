@@ -96,6 +96,11 @@ _ESTIMATE_MESSAGES = frozenset(
 )
 
 
+def _centidegrees(angle_rad: float) -> int:
+    """A heading or course as MAVLink's uint16 centidegrees, 0..35999."""
+    return int(round(math.degrees(angle_rad) % 360.0 * 100)) % 36000
+
+
 def _int(value: float) -> int:
     """MAVLink params are floats and may be NaN ("unset"): those read as 0."""
     return int(value) if math.isfinite(value) else 0
@@ -371,7 +376,7 @@ class FakeVehicle(asyncio.DatagramProtocol):
         elif msg_id == mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT:
             p, v = tel.position_ned_m, tel.velocity_ned_mps
             lat, lon, alt = ned_to_geodetic(p, origin)
-            hdg = int(round(math.degrees(tel.attitude.yaw_rad) % 360.0 * 100)) % 36000
+            hdg = _centidegrees(tel.attitude.yaw_rad)
             mav.global_position_int_send(
                 boot_ms,
                 int(lat * 1e7),
@@ -388,7 +393,7 @@ class FakeVehicle(asyncio.DatagramProtocol):
             # the receiver's own fix: its velocity as speed and course, stamped when it was taken
             fix_s = px4.time_s if tel.gnss_time_s is None else tel.gnss_time_s
             vn, ve = tel.gnss_velocity_ne_mps or (0.0, 0.0)
-            cog_cdeg = int(round(math.degrees(math.atan2(ve, vn)) % 360.0 * 100)) % 36000
+            cog_cdeg = _centidegrees(math.atan2(ve, vn))
             mav.gps_raw_int_send(
                 int(fix_s * 1e6),
                 mavlink.GPS_FIX_TYPE_3D_FIX,
