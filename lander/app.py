@@ -44,7 +44,7 @@ from lander.record.base import NullRecorder, Recorder, TickTimings
 from lander.sim.harness import SimHarness
 from lander.summary import FlightSummary
 from lander.telemetry import Command, LandedState, LandingTarget, Setpoint
-from lander.vehicle.base import Vehicle, VehicleError, VehicleFailure
+from lander.vehicle.base import ParamsNotSet, Vehicle, VehicleError, VehicleFailure
 
 log = structlog.get_logger("lander.fly")
 
@@ -133,6 +133,7 @@ class Flight:
         self._in_control = False  # armed by us, or in offboard: a stop must hand over
         self._handed_over_to: str | None = None  # the autopilot mode a stop handed over to
         self._delegated = False  # delegate mode: the precision landing was handed over
+        self._params_to_restore: dict[str, float] = {}  # the autopilot's own, while lander's are set
         self._perception: Perception | None = None
 
     # ------------------------------------------------------------------ run
@@ -254,8 +255,11 @@ class Flight:
         ready.result()  # raises the vehicle's not-ready error
         if m.controller.mode == "delegate":
             # before take-off: a precision landing that cannot work must not be flown to
+            await self._set_autopilot_params(m.controller.delegate.autopilot_params)
             params = await vehicle.check_precision_landing()
-            advice = lead_advice(m.controller.delegate.lead_s, params)
+            advice = lead_advice(
+                m.controller.delegate.lead_s, params.target_gain_param, params.target_gain_per_s
+            )
             if advice is not None:
                 log.warning("delegate lead", advice=advice)
         source = await asyncio.to_thread(self._open_camera)  # off the loop: building one is not free
@@ -581,9 +585,32 @@ class Flight:
     def _phase_name(self) -> str:
         return "setup" if self.pipeline is None else self.pipeline.fsm.phase.value
 
+    async def _set_autopilot_params(self, wanted: dict[str, float]) -> None:
+        if not wanted:
+            return
+        try:
+            self._params_to_restore = await self.vehicle.set_params(wanted)
+        except ParamsNotSet as exc:
+            self._params_to_restore = exc.previous
+            raise
+        log.info("autopilot parameters set for the flight", set=wanted, were=self._params_to_restore)
+
+    async def _restore_autopilot_params(self) -> None:
+        """What lander set goes back as it was; if the autopilot cannot be told, say what to set."""
+        restore, self._params_to_restore = self._params_to_restore, {}
+        if not restore:
+            return
+        try:
+            await asyncio.wait_for(self.vehicle.set_params(restore), 5.0 + 5.0 * len(restore))
+            log.info("autopilot parameters set back", restored=restore)
+        except (VehicleError, TimeoutError) as exc:
+            message = exc.message if isinstance(exc, VehicleError) else "no answer"
+            log.error("AUTOPILOT PARAMETERS NOT SET BACK: set them by hand", restore=restore, error=message)
+
     async def _teardown(self) -> None:
         if self.capture is not None:
             await asyncio.to_thread(self.capture.stop)
+        await self._restore_autopilot_params()
         await self.vehicle.close()
         if self.sim is not None:
             self.sim.close()

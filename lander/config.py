@@ -487,6 +487,21 @@ class DelegateConfig(_Model):
         "around the autopilot's; 0: off",
     )
     trim_max_m: PositiveFloat = Field(0.5, description="the trim's bound, horizontal, m")
+    autopilot_params: dict[str, float] = Field(
+        default_factory=dict,
+        description="autopilot parameters lander sets before take-off, and sets back to what they were "
+        "when the flight ends (PX4 SITL: MPC_XY_TRAJ_P 1.0 and MPC_JERK_AUTO 8, the approach its "
+        "precision landing flies to the target, docs/delegate.md); a name the autopilot does not "
+        "have, or a value it refuses, stops the flight on the ground",
+    )
+
+    @field_validator("autopilot_params")
+    @classmethod
+    def _finite_params(cls, value: dict[str, float]) -> dict[str, float]:
+        bad = [name for name, v in value.items() if not math.isfinite(v) or not name or len(name) > 16]
+        if bad:
+            raise ValueError(f"not a finite value for a parameter name of 1-16 characters: {', '.join(bad)}")
+        return value
 
 
 class ControllerConfig(_Model):
@@ -1047,6 +1062,12 @@ class SimAutopilotConfig(_Model):
     )
     hold_kp_per_s: PositiveFloat = Field(
         1.0, description="fake autopilot's hold and land: velocity per metre of position error, 1/s"
+    )
+    precland_kp_per_s: PositiveFloat = Field(
+        0.5,
+        description="PX4 MPC_XY_TRAJ_P: the fake's precision landing flies to its target at this velocity "
+        "per metre, 1/s (PX4 flies it through its auto-mode trajectory generator, whose gain this is; "
+        "on PX4 SITL 0.48-0.60 was measured)",
     )
     max_speed_mps: PositiveFloat = Field(12.0, description="PX4 MPC_XY_VEL_MAX, m/s")
     api_port: Annotated[int, Field(ge=1, le=65535)] = Field(

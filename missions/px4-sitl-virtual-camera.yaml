@@ -20,9 +20,15 @@ estimator:
 controller:
   max_horizontal_speed_mps: 5.0
   delegate:
-    lead_s: 1.05  # 1 / MPC_XY_P (0.95): PX4's position loop settles velocity ÷ gain off its target
-    # and what the lead leaves (EKF2's velocity error the observer misses) integrated away on the
-    # camera: stationary pad 13/15 -> 20/20 landed, p50 0.134 -> 0.093 m (docs/results.md)
+    # PX4's precision landing flies to its target through its auto-mode trajectory generator, at
+    # MPC_XY_TRAJ_P m/s per metre (0.5: the vehicle flew 0.48-0.60) behind a jerk limit
+    # (MPC_JERK_AUTO 4 m/s³): too slow for EKF2's velocity error on SIH, which swings 0.3 m/s
+    # within seconds.  lander sets both for the flight and sets them back after; the lead is then
+    # 1 / MPC_XY_TRAJ_P and the trim integrates away what it leaves (docs/delegate.md)
+    autopilot_params:
+      MPC_XY_TRAJ_P: 1.0
+      MPC_JERK_AUTO: 8.0
+    lead_s: 1.0
     trim_rate_per_s: 0.5
 fsm:
   search_altitude_m: 6.0

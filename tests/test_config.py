@@ -57,6 +57,15 @@ def test_every_error_is_reported_at_once(tmp_path: Path) -> None:
     assert by_path["fsm.max_retries"].line == 10
 
 
+def test_a_delegate_parameter_that_is_not_a_number_is_refused(tmp_path: Path) -> None:
+    text = "controller:\n  delegate:\n    autopilot_params:\n      MPC_XY_TRAJ_P: .nan\n"
+    with pytest.raises(ConfigError) as exc:
+        load_mission(_write(tmp_path, text))
+    [issue] = exc.value.issues
+    assert issue.path == "controller.delegate.autopilot_params"
+    assert "MPC_XY_TRAJ_P" in issue.message
+
+
 def test_missing_pad_file_is_a_clear_error(tmp_path: Path) -> None:
     with pytest.raises(ConfigError) as exc:
         load_mission(_write(tmp_path, "pad: nowhere.yaml\n"))

@@ -31,10 +31,22 @@ from lander.wiring import build_flight
 MISSIONS = Path(__file__).resolve().parents[1] / "missions"
 
 
-def _delegate(name: str = "sim-stationary.yaml", **sim_faults: Any) -> MissionConfig:
+def _delegate(
+    name: str = "sim-stationary.yaml", approach_gain_per_s: float | None = 1.0, **sim_faults: Any
+) -> MissionConfig:
+    """The mission in delegate mode.  ``approach_gain_per_s``: the stand-in's MPC_XY_TRAJ_P set for
+    the flight and the lead that undoes it, as px4-sitl-virtual-camera does (None: PX4's 0.5, no lead)."""
     m = load_mission(MISSIONS / name)
     assert m.sim is not None
-    controller = m.controller.model_copy(update={"mode": "delegate"})
+    delegate = m.controller.delegate
+    if approach_gain_per_s is not None:
+        delegate = delegate.model_copy(
+            update={
+                "autopilot_params": {"MPC_XY_TRAJ_P": approach_gain_per_s},
+                "lead_s": 1.0 / approach_gain_per_s,
+            }
+        )
+    controller = m.controller.model_copy(update={"mode": "delegate", "delegate": delegate})
     sim = m.sim.model_copy(update={"faults": m.sim.faults.model_copy(update=sim_faults)})
     return m.model_copy(update={"controller": controller, "sim": sim})
 
@@ -114,7 +126,7 @@ def test_a_delegated_landing_that_climbs_off_the_roof_is_never_disarmed_in_the_a
     """What PX4 SITL did (docs/results.md): its precision landing touched the roof, the targets had
     stopped, and after PLD_BTOUT it climbed to search.  lander, waiting on the roof to disarm,
     must give the vehicle back to the autopilot's landing, never force a disarm in the air."""
-    mission = _delegate(camera_freeze_at_s=11.0, camera_freeze_for_s=120.0)  # no target after 11 s
+    mission = _delegate(camera_freeze_at_s=13.0, camera_freeze_for_s=120.0)  # no target after 13 s
     assert mission.sim is not None
     autopilot = mission.sim.autopilot.model_copy(update={"precland_target_timeout_s": 8.0})
     mission = mission.model_copy(update={"sim": mission.sim.model_copy(update={"autopilot": autopilot})})
@@ -155,6 +167,11 @@ def test_a_delegated_landing_over_mavlink_sends_targets_at_the_camera_rate_and_r
     tmp_path: Path,
 ) -> None:
     mission = _delegate()
+    params = {"MPC_XY_TRAJ_P": 1.0, "MPC_JERK_AUTO": 8.0}
+    delegate = mission.controller.delegate.model_copy(update={"autopilot_params": params})
+    mission = mission.model_copy(
+        update={"controller": mission.controller.model_copy(update={"delegate": delegate})}
+    )
     path = tmp_path / "delegate.mcap"
     summary, flight = asyncio.run(_fly(mission, path))
     # the stand-in lands within PX4's 0.2 m acceptance radius of the target, as PX4 SITL did: on
@@ -191,6 +208,33 @@ def test_a_delegated_landing_over_mavlink_sends_targets_at_the_camera_rate_and_r
     assert stamps == sorted(stamps)  # stamped with the tick's own time, in order
     report = replay(log)
     assert report.verdict(0.0) == "exact", report.as_json()
+    # the parameters asked for were set before take-off and set back, as they were, at the end
+    ours = [(t, name, value) for t, name, value, taken in fake.stats.param_sets if taken and name in params]
+    assert [(name, value) for _, name, value in ours] == [
+        ("MPC_XY_TRAJ_P", 1.0),
+        ("MPC_JERK_AUTO", 8.0),
+        ("MPC_XY_TRAJ_P", 0.5),
+        ("MPC_JERK_AUTO", 4.0),
+    ]
+    set_s = [t for t, _, _ in ours]
+    assert max(set_s[:2]) < min(t for t, mode in fake.stats.mode_announced if mode == "TAKEOFF")
+    assert min(set_s[2:]) > times[-1]  # after the last target: the landing flew with them
+    assert {k: fake.px4.params()[k] for k in params} == {"MPC_XY_TRAJ_P": 0.5, "MPC_JERK_AUTO": 4.0}
+
+
+def test_a_parameter_the_autopilot_lacks_stops_delegate_mode_on_the_ground() -> None:
+    mission = _short(_delegate())
+    params = {"MPC_XY_TRAJ_P": 1.0, "MPC_NOT_THERE": 2.0}
+    delegate = mission.controller.delegate.model_copy(update={"autopilot_params": params})
+    mission = mission.model_copy(
+        update={"controller": mission.controller.model_copy(update={"delegate": delegate})}
+    )
+    summary, flight = asyncio.run(_fly(mission))
+    assert summary.outcome == "vehicle_error" and summary.exit_code == 3, summary.lines()
+    assert "MPC_NOT_THERE is not a parameter of this autopilot" in summary.message
+    assert not summary.transitions  # never armed
+    fake = flight.sim.fake
+    assert fake.px4.params()["MPC_XY_TRAJ_P"] == 0.5  # the one it had set went back
 
 
 def test_link_loss_while_delegated_is_a_lost_link(tmp_path: Path) -> None:
@@ -249,11 +293,12 @@ def test_a_pilot_taking_over_a_delegated_landing_over_mavlink_ends_every_message
 
 
 def test_the_target_leads_an_autopilot_whose_velocity_estimate_is_off() -> None:
-    """The autopilot's position loop settles its velocity error ÷ its gain beside the target (the
-    stand-in's gain: 1/s); observed and led by that, the delegated descent stays over the pad."""
-    plain = _delegate(velocity_bias_ned_mps=(0.15, 0.0))
+    """The autopilot's approach settles its velocity error ÷ its gain beside the target (the
+    stand-in's, as PX4's MPC_XY_TRAJ_P: 0.5/s); observed and led by that, the delegated descent
+    stays over the pad."""
+    plain = _delegate(approach_gain_per_s=None, velocity_bias_ned_mps=(0.08, 0.0))
     observer = plain.estimator.autopilot_velocity_error.model_copy(update={"enabled": True})
-    delegate = plain.controller.delegate.model_copy(update={"lead_s": 1.0})
+    delegate = plain.controller.delegate.model_copy(update={"lead_s": 2.0})
     led = plain.model_copy(
         update={
             "estimator": plain.estimator.model_copy(update={"autopilot_velocity_error": observer}),
@@ -275,25 +320,33 @@ def test_the_target_leads_an_autopilot_whose_velocity_estimate_is_off() -> None:
         assert len(off_m[name]) > 100
     median_plain = float(np.median(off_m["plain"]))
     median_led = float(np.median(off_m["led"]))
-    assert median_plain == pytest.approx(0.15, abs=0.05)  # error ÷ gain beside the pad
+    assert median_plain == pytest.approx(0.16, abs=0.05)  # error ÷ gain beside the pad
     assert median_led < 0.05
 
 
 def test_a_lead_that_does_not_undo_the_autopilots_position_gain_is_pointed_out() -> None:
     from lander.control.delegate import lead_advice
+    from lander.vehicle.base import PrecisionLandingParams
 
-    assert lead_advice(1.05, {"MPC_XY_P": 0.95}) is None  # 1 / 0.95
-    assert lead_advice(0.0, {"MPC_XY_P": 1.8}) is None  # no lead asked for
-    assert lead_advice(1.05, {"PLND_TYPE": 1.0}) is None  # an autopilot without the parameter
-    advice = lead_advice(1.05, {"MPC_XY_P": 1.8})
-    assert advice is not None and "0.56 s" in advice and "MPC_XY_P is 1.8" in advice
+    assert lead_advice(2.0, "MPC_XY_TRAJ_P", 0.5) is None  # 1 / 0.5
+    assert lead_advice(0.0, "MPC_XY_TRAJ_P", 0.8) is None  # no lead asked for
+    assert lead_advice(2.0, None, None) is None  # an autopilot without such a gain (ArduPilot)
+    advice = lead_advice(1.05, "MPC_XY_TRAJ_P", 0.5)
+    assert advice is not None and "2.00 s" in advice and "MPC_XY_TRAJ_P is 0.5" in advice
+    # the check's result resolves the gain from what it read
+    read = PrecisionLandingParams({"PLD_HACC_RAD": 0.2, "MPC_XY_TRAJ_P": 0.5}, "MPC_XY_TRAJ_P")
+    assert read.target_gain_per_s == 0.5
+    assert PrecisionLandingParams({"PLND_TYPE": 1.0}).target_gain_per_s is None
+    assert PrecisionLandingParams({"MPC_XY_TRAJ_P": 0.0}, "MPC_XY_TRAJ_P").target_gain_per_s is None
 
 
 def test_the_trim_takes_out_an_offset_the_autopilot_leaves_and_lander_does_not_observe() -> None:
     """No observer, no lead: the stand-in's proportional loop settles its velocity error ÷ its
     gain beside the target; integrating the pad's measured offset into the target takes that out.
     (The simulated EKF's wandering error off: the constant one alone.)"""
-    biased = _delegate(velocity_bias_ned_mps=(0.15, 0.0))
+    biased = _delegate(
+        approach_gain_per_s=None, velocity_bias_ned_mps=(0.08, 0.0)
+    )  # 0.16 m off: within PLD_HACC_RAD
     assert biased.sim is not None
     steady = biased.sim.telemetry.model_copy(update={"velocity_bias_std_mps": 0.0})
     plain = biased.model_copy(update={"sim": biased.sim.model_copy(update={"telemetry": steady})})
@@ -318,7 +371,7 @@ def test_the_trim_takes_out_an_offset_the_autopilot_leaves_and_lander_does_not_o
         result = run_landing(mission, seed=1, on_tick=watch)
         assert result.outcome == "landed"
         assert len(off_m[name]) > 50
-    assert float(np.median(off_m["plain"])) == pytest.approx(0.15, abs=0.05)
+    assert float(np.median(off_m["plain"])) == pytest.approx(0.16, abs=0.05)
     assert float(np.median(off_m["trimmed"])) < 0.05
 
 

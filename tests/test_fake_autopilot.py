@@ -67,3 +67,14 @@ def test_custom_modes_round_trip() -> None:
         main, sub = (custom >> 16) & 0xFF, (custom >> 24) & 0xFF
         assert Px4Mode.from_main_sub(main, sub) is mode
     assert Px4Mode.from_main_sub(9, 0) is None
+
+
+def test_parameters_are_set_as_px4_would_take_them() -> None:
+    px4 = _px4()
+    assert px4.params()["MPC_XY_TRAJ_P"] == 0.5 and px4.params()["MPC_JERK_AUTO"] == 4.0  # PX4's defaults
+    assert px4.set_param("MPC_XY_TRAJ_P", 1.0) and px4.cfg.precland_kp_per_s == 1.0  # modelled
+    assert px4.set_param("MPC_JERK_AUTO", 8.0) and px4.params()["MPC_JERK_AUTO"] == 8.0  # kept, unmodelled
+    assert px4.set_param("PLD_MAX_SRCH", 2.0) and px4.cfg.precland_max_searches == 2  # an integer stays one
+    assert not px4.set_param("MPC_NOT_THERE", 1.0)  # no such parameter
+    assert not px4.set_param("MPC_XY_TRAJ_P", float("nan")) and px4.cfg.precland_kp_per_s == 1.0
+    assert not px4.set_param("MPC_XY_TRAJ_P", -1.0) and px4.cfg.precland_kp_per_s == 1.0

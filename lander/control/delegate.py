@@ -20,18 +20,18 @@ from lander.telemetry import LandingTarget, TargetFrame
 Vec = NDArray[np.float64]
 
 
-def lead_advice(lead_s: float, params: dict[str, float]) -> str | None:
-    """What to say when ``controller.delegate.lead_s`` does not undo the autopilot's position loop:
-    it settles v / MPC_XY_P beside its setpoint, so the lead that cancels that is 1 / MPC_XY_P."""
-    gain = params.get("MPC_XY_P")
-    if gain is None or not math.isfinite(gain) or gain <= 0.0:
+def lead_advice(lead_s: float, gain_param: str | None, gain_per_s: float | None) -> str | None:
+    """What to say when ``controller.delegate.lead_s`` does not undo the autopilot's approach to
+    its target: flown with a proportional gain (PX4: ``MPC_XY_TRAJ_P``), it settles a velocity v
+    v / gain beside the target, so the lead that cancels that is 1 / gain."""
+    if gain_param is None or gain_per_s is None or not math.isfinite(gain_per_s) or gain_per_s <= 0.0:
         return None
-    wanted_s = 1.0 / gain
+    wanted_s = 1.0 / gain_per_s
     if lead_s <= 0.0 or abs(lead_s - wanted_s) <= 0.2 * wanted_s:
         return None
     return (
-        f"controller.delegate.lead_s is {lead_s:g} s, but this autopilot's MPC_XY_P is {gain:g}: "
-        f"a lead of {wanted_s:.2f} s cancels what its position loop leaves (docs/delegate.md)"
+        f"controller.delegate.lead_s is {lead_s:g} s, but this autopilot's {gain_param} is "
+        f"{gain_per_s:g}: a lead of {wanted_s:.2f} s cancels what its approach leaves (docs/delegate.md)"
     )
 
 

@@ -92,6 +92,26 @@ class AutopilotEvent:
     text: str
 
 
+# The PX4 parameters the fake answers to, and the SimAutopilotConfig field each one is.
+PX4_PARAMS = {
+    "MIS_TAKEOFF_ALT": "takeoff_altitude_m",
+    "MPC_LAND_SPEED": "land_speed_mps",
+    "MPC_TKO_SPEED": "takeoff_speed_mps",
+    "COM_DISARM_LAND": "disarm_after_land_s",
+    "COM_OF_LOSS_T": "offboard_loss_timeout_s",
+    "MPC_XY_VEL_MAX": "max_speed_mps",
+    "MPC_XY_P": "hold_kp_per_s",
+    "MPC_XY_TRAJ_P": "precland_kp_per_s",
+    "PLD_BTOUT": "precland_target_timeout_s",
+    "PLD_HACC_RAD": "precland_acceptance_radius_m",
+    "PLD_SRCH_ALT": "precland_search_altitude_m",
+    "PLD_SRCH_TOUT": "precland_search_timeout_s",
+    "PLD_MAX_SRCH": "precland_max_searches",
+}
+# PX4 parameters it reports and takes but does not model, at PX4's defaults
+UNMODELLED_PX4_PARAMS = {"PLD_FAPPR_ALT": 0.1, "MPC_JERK_AUTO": 4.0}
+
+
 class FakePx4:
     """The simulated vehicle as PX4 would fly it.  Step it with :meth:`step` on sim time."""
 
@@ -129,6 +149,30 @@ class FakePx4:
         self.precland_searches = 0
         self.precland_search_since_s = 0.0
         self.precland_descending = False
+        self._unmodelled_params = dict(UNMODELLED_PX4_PARAMS)
+
+    # ------------------------------------------------------------------ parameters
+    def params(self) -> dict[str, float]:
+        """Every parameter it answers to, as PX4 names them."""
+        own = {name: float(getattr(self.cfg, field)) for name, field in PX4_PARAMS.items()}
+        return {**own, **self._unmodelled_params}
+
+    def set_param(self, name: str, value: float) -> bool:
+        """Set one (as a PARAM_SET would); False for a name it does not have or a value it refuses
+        (what it models must be positive and finite), which leaves the parameter as it was."""
+        if not math.isfinite(value):
+            return False
+        if name in self._unmodelled_params:
+            self._unmodelled_params[name] = float(value)
+            return True
+        field = PX4_PARAMS.get(name)
+        if field is None or value <= 0.0:
+            return False
+        current = getattr(self.cfg, field)
+        self.cfg = self.cfg.model_copy(
+            update={field: int(round(value)) if isinstance(current, int) else float(value)}
+        )
+        return True
 
     # ------------------------------------------------------------------ queries
     @property
@@ -335,7 +379,7 @@ class FakePx4:
                 self._log("precland: search timed out, landing where it is")
             else:
                 self.precland_descending = False
-                v = self.cfg.hold_kp_per_s * (self.hold_target_ned_m - pos)
+                v = self.cfg.precland_kp_per_s * (self.hold_target_ned_m - pos)
                 v[2] = float(np.clip(v[2], -self.cfg.takeoff_speed_mps, self.cfg.land_speed_mps))
                 return v
         if valid and self.precland_stage is PreclandStage.APPROACH:
@@ -347,7 +391,7 @@ class FakePx4:
             off = float(np.hypot(*(target_truth[:2] - pos[:2])))
             descend = off <= self.cfg.precland_acceptance_radius_m
         self.precland_descending = descend
-        v = self.cfg.hold_kp_per_s * (self.hold_target_ned_m - pos)
+        v = self.cfg.precland_kp_per_s * (self.hold_target_ned_m - pos)
         v[2] = self.cfg.land_speed_mps if descend else 0.0
         return v
 

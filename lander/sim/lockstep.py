@@ -90,6 +90,13 @@ def run_landing(
     perception = Perception(mission)
     tracker = TrackingPerception(perception)
     autopilot = FakePx4(mission, seed)
+    if mission.controller.mode == "delegate":
+        # what `lander fly` sets over MAVLink before take-off, set on the same model directly
+        for name, value in mission.controller.delegate.autopilot_params.items():
+            if not autopilot.set_param(name, value):
+                raise ValueError(
+                    f"controller.delegate.autopilot_params: the fake PX4 does not take {name} = {value:g}"
+                )
     world = autopilot.world
     faults = autopilot.faults
     pipeline = LandingPipeline(mission, start_time_s=0.0)

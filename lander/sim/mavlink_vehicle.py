@@ -59,23 +59,6 @@ _DEFAULT_RATES_HZ: dict[int, float] = {
     mavlink.MAVLINK_MSG_ID_HIL_STATE_QUATERNION: 0.0,  # only when asked (PX4 SIH sends it so)
 }
 _YAW_IGNORE = 1 << 10
-# The PX4 parameters the fake answers to, and the SimAutopilotConfig field each one is.
-_PARAMS = {
-    "MIS_TAKEOFF_ALT": "takeoff_altitude_m",
-    "MPC_LAND_SPEED": "land_speed_mps",
-    "MPC_TKO_SPEED": "takeoff_speed_mps",
-    "COM_DISARM_LAND": "disarm_after_land_s",
-    "COM_OF_LOSS_T": "offboard_loss_timeout_s",
-    "MPC_XY_VEL_MAX": "max_speed_mps",
-    "MPC_XY_P": "hold_kp_per_s",
-    "PLD_BTOUT": "precland_target_timeout_s",
-    "PLD_HACC_RAD": "precland_acceptance_radius_m",
-    "PLD_SRCH_ALT": "precland_search_altitude_m",
-    "PLD_SRCH_TOUT": "precland_search_timeout_s",
-    "PLD_MAX_SRCH": "precland_max_searches",
-}
-# PX4's precision-landing parameters the stand-in does not model, reported with PX4's defaults
-_FIXED_PARAMS = {"PLD_FAPPR_ALT": 0.1}
 # EXTENDED_SYS_STATE's landed_state for the fake's own (lander.telemetry.LandedState)
 _MAV_LANDED_STATE = {
     LandedState.ON_GROUND: int(mavlink.MAV_LANDED_STATE_ON_GROUND),
@@ -128,6 +111,9 @@ class WireStats:
     setpoint_times_s: list[float] = field(default_factory=list)
     mode_requests: list[tuple[float, str, str]] = field(default_factory=list)  # (time, mode, result)
     landing_targets: list[tuple[float, int, int]] = field(default_factory=list)  # (time, frame, valid)
+    param_sets: list[tuple[float, str, float, bool]] = field(
+        default_factory=list
+    )  # (time, name, value, taken)
 
 
 class FakeVehicle(asyncio.DatagramProtocol):
@@ -226,7 +212,7 @@ class FakeVehicle(asyncio.DatagramProtocol):
             elif kind == "PARAM_SET":
                 self._param_set(msg.param_id, msg.param_value)
             elif kind == "PARAM_REQUEST_LIST":
-                for name in self._params():
+                for name in self.px4.params():
                     self._param_value(name)
             elif kind == "LANDING_TARGET":
                 self._landing_target(msg)
@@ -300,14 +286,10 @@ class FakeVehicle(asyncio.DatagramProtocol):
         return Result.ACCEPTED if self._send(msg_id) else Result.UNSUPPORTED
 
     # ------------------------------------------------------------------ parameters
-    def _params(self) -> dict[str, float]:
-        own = {name: float(getattr(self.px4.cfg, field)) for name, field in _PARAMS.items()}
-        return {**own, **_FIXED_PARAMS}
-
     def _param_value(self, raw_id: bytes | str) -> None:
         name = raw_id.decode() if isinstance(raw_id, bytes) else raw_id
         name = name.rstrip("\x00")
-        params = self._params()
+        params = self.px4.params()
         if name in params:
             names = list(params)
             self._mav.param_value_send(
@@ -320,9 +302,9 @@ class FakeVehicle(asyncio.DatagramProtocol):
 
     def _param_set(self, raw_id: bytes | str, value: float) -> None:
         name = (raw_id.decode() if isinstance(raw_id, bytes) else raw_id).rstrip("\x00")
-        if name in _PARAMS and math.isfinite(value) and value > 0:
-            self.px4.cfg = self.px4.cfg.model_copy(update={_PARAMS[name]: float(value)})
-        self._param_value(name)
+        taken = self.px4.set_param(name, value)
+        self.stats.param_sets.append((self.px4.time_s, name, float(value), taken))
+        self._param_value(name)  # PX4 answers a PARAM_SET with the value it now has
 
     # ------------------------------------------------------------------ sending
     def _stream(self) -> None:

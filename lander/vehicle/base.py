@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from enum import StrEnum
 from typing import Protocol
@@ -11,6 +12,21 @@ from numpy.typing import NDArray
 
 from lander.frames import Attitude
 from lander.telemetry import LandingTarget, Setpoint, Telemetry
+
+
+@dataclass(frozen=True, slots=True)
+class PrecisionLandingParams:
+    """What an autopilot's precision landing was found set to, before take-off."""
+
+    values: dict[str, float]  # each parameter of its profile's list, as read
+    # the gain (1/s) its precision landing flies to a target position with, where it has one:
+    # a proportional approach settles a velocity v that far as v / gain beside its target
+    target_gain_param: str | None = None
+
+    @property
+    def target_gain_per_s(self) -> float | None:
+        gain = self.values.get(self.target_gain_param) if self.target_gain_param else None
+        return gain if gain is not None and gain > 0.0 else None
 
 
 class VehicleFailure(StrEnum):
@@ -42,6 +58,15 @@ class VehicleError(Exception):
         self.message = message
 
 
+class ParamsNotSet(VehicleError):
+    """A parameter the autopilot does not have or did not take; ``previous`` holds what the ones
+    set before it were, to be set back."""
+
+    def __init__(self, message: str, previous: dict[str, float]) -> None:
+        super().__init__(VehicleFailure.NOT_READY, f"autopilot parameters: {message}")
+        self.previous = dict(previous)
+
+
 class Vehicle(Protocol):
     """An autopilot flown by velocity setpoints.  All times are on the app's clock."""
 
@@ -68,8 +93,12 @@ class Vehicle(Protocol):
 
     async def close(self) -> None: ...
 
+    async def set_params(self, values: Mapping[str, float]) -> dict[str, float]:
+        """Set autopilot parameters; what each was.  Raises :class:`ParamsNotSet`."""
+        ...
+
     # delegate mode: the autopilot's own precision landing, fed with lander's target
-    async def check_precision_landing(self) -> dict[str, float]:
+    async def check_precision_landing(self) -> PrecisionLandingParams:
         """Its precision-landing parameters; a VehicleError names each that must change."""
         ...
 

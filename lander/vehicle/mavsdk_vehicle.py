@@ -14,7 +14,7 @@ import asyncio
 import json
 import math
 from collections import deque
-from collections.abc import AsyncIterator, Callable
+from collections.abc import AsyncIterator, Callable, Mapping
 from typing import Any, TypeVar
 
 import structlog
@@ -33,7 +33,13 @@ from lander.config import ConnectionConfig, ControllerConfig
 from lander.control.safety import bounded_setpoint
 from lander.frames import Attitude, attitude_at, geodetic_to_ned, rot_from_quaternion
 from lander.telemetry import FlightMode, LandedState, LandingTarget, Setpoint, TargetFrame, Telemetry
-from lander.vehicle.base import VehicleError, VehicleFailure, VehicleTruth
+from lander.vehicle.base import (
+    ParamsNotSet,
+    PrecisionLandingParams,
+    VehicleError,
+    VehicleFailure,
+    VehicleTruth,
+)
 from lander.vehicle.link_guard import LinkGuard
 from lander.vehicle.profiles import PX4, AutopilotProfile, profile_for
 
@@ -520,7 +526,7 @@ class MavsdkVehicle:
         await self._call(VehicleFailure.COMMAND_FAILED, "forced disarm refused", self._action.kill())
 
     # ------------------------------------------------------------------ delegate mode
-    async def check_precision_landing(self) -> dict[str, float]:
+    async def check_precision_landing(self) -> PrecisionLandingParams:
         """The autopilot's precision-landing parameters (the profile's list); a
         :class:`VehicleError` names each one that must differ for delegate mode to work."""
         assert self._system is not None
@@ -541,15 +547,45 @@ class MavsdkVehicle:
                 VehicleFailure.NOT_READY,
                 "delegate mode: " + "; ".join(wrong) + " (docs/delegate.md lists what each means)",
             )
-        return values
+        return PrecisionLandingParams(values, self.profile.target_gain_param)
 
     async def _param(self, params: ParamAsync, name: str) -> float | None:
-        for getter in (params.get_param_float, params.get_param_int):
+        found = await self._typed_param(params, name)
+        return None if found is None else found[0]
+
+    async def _typed_param(self, params: ParamAsync, name: str) -> tuple[float, bool] | None:
+        """Its value and whether it is an integer parameter; None if the autopilot has no such."""
+        for getter, is_int in ((params.get_param_float, False), (params.get_param_int, True)):
             try:
-                return float(await asyncio.wait_for(getter(name), 5.0))
+                return float(await asyncio.wait_for(getter(name), 5.0)), is_int
             except (ParamError, TimeoutError):
                 continue
         return None
+
+    async def set_params(self, values: Mapping[str, float]) -> dict[str, float]:
+        """Set each parameter, in its own type, and read it back; what each was before.  A
+        :class:`VehicleError` names the first the autopilot does not have or did not take (the
+        ones set before it stay set, and are in the error's ``previous``)."""
+        assert self._system is not None
+        params = ParamAsync(self._system)
+        previous: dict[str, float] = {}
+        for name, value in values.items():
+            found = await self._typed_param(params, name)
+            if found is None:
+                raise ParamsNotSet(f"{name} is not a parameter of this autopilot", previous)
+            old, is_int = found
+            try:
+                if is_int:
+                    await asyncio.wait_for(params.set_param_int(name, int(round(value))), 5.0)
+                else:
+                    await asyncio.wait_for(params.set_param_float(name, float(value)), 5.0)
+            except (ParamError, TimeoutError) as exc:
+                raise ParamsNotSet(f"{name} could not be set to {value:g}: {exc}", previous) from exc
+            now = await self._param(params, name)
+            previous[name] = old
+            if now is None or abs(now - value) > 1e-4 * max(1.0, abs(value)):
+                raise ParamsNotSet(f"{name} was set to {value:g} but reads {now}", previous)
+        return previous
 
     async def start_precision_landing(self) -> None:
         """Hand the landing to the autopilot's precision landing: PX4's AUTO_PRECLAND (a custom

@@ -86,6 +86,8 @@ class AutopilotProfile:
     target_frame: TargetFrame = TargetFrame.LOCAL_NED
     after_precision_land: frozenset[FlightMode] = frozenset()
     precision_land_params: tuple[tuple[str, float | None], ...] = ()
+    # of those, the gain its precision landing flies to the target with (control.delegate.lead_advice)
+    target_gain_param: str | None = None
 
 
 PX4 = AutopilotProfile(
@@ -109,8 +111,12 @@ PX4 = AutopilotProfile(
         ("PLD_SRCH_ALT", None),
         ("PLD_SRCH_TOUT", None),
         ("PLD_MAX_SRCH", None),
-        ("MPC_XY_P", None),  # its position loop's gain: what controller.delegate.lead_s should undo
+        # precision landing flies its target as an auto-mode position setpoint, through the
+        # trajectory generator, whose gain this is (not MPC_XY_P, the position loop's under it):
+        # on SITL the vehicle flew 0.48-0.60 m/s per metre to its target (docs/delegate.md)
+        ("MPC_XY_TRAJ_P", None),
     ),
+    target_gain_param="MPC_XY_TRAJ_P",
 )
 
 # MAVSDK reports ArduCopter's GUIDED as offboard, BRAKE and LOITER as OTHER.

@@ -164,7 +164,8 @@ def test_px4_precision_landing_takes_lander_targets_and_lands(px4: SitlInstall, 
     log = (tmp_path / "sitl" / "autopilot.log").read_text(errors="replace")
     assert "Precland: switching to descend" in log, why  # PX4 took the targets: it descended over them
     assert "unsupported" not in log, why  # in the one frame v1.17 takes
-    # PX4's precision landing is less precise than lander's descent on this SITL: stock 0.17-0.58 m
-    # over 6 flights; with the mission's lead and trim 0.013-0.189 m over 20 (docs/results.md).
-    # This bounds what it lands by, not where lander would
-    assert float(summary["touchdown_error_m"]) <= 0.35, why
+    # With its approach at PX4's defaults EKF2's velocity error swung it 0.01-0.36 m off (33 flights);
+    # with the mission's MPC_XY_TRAJ_P 1 and MPC_JERK_AUTO 8, 0.03-0.16 m (docs/results.md).  This
+    # bounds a gross fault (targets ignored, a frame or a sign wrong: metres off), not the
+    # precision, which the head-to-head measures
+    assert float(summary["touchdown_error_m"]) <= 0.5, why
