@@ -573,12 +573,14 @@ class ControllerConfig(_Model):
             gt=0.0,
             le=5.0,
             description="down speed while descending at the search altitude, m/s (blends to "
-            "descent_speed_near_mps at the commit height)",
+            "descent_speed_near_mps at the commit height; high up the footprint is wide, so the "
+            "descent can be quick there: 0.8 -> 1.5 took the thesis missions' median time from "
+            "6.6-8.1 to 4.9-6.5 s, docs/results.md)",
         ),
-    ] = 0.8
+    ] = 1.5
     descent_speed_near_mps: Annotated[
         float, Field(gt=0.0, le=5.0, description="down speed while descending near the commit height, m/s")
-    ] = 1.1
+    ] = 1.2
     descent_speed_high_mps: Annotated[float, Field(gt=0.0, le=5.0)] = Field(
         1.5, description="descent above the search altitude (after a pursuit climb), m/s"
     )

@@ -15,6 +15,10 @@ estimator:
     source: gnss
 controller:
   accel_feedforward_s: 0.8
+  # the slower descent of before: the quicker default (1.5 / 1.2 m/s) landed 17/20 here, against
+  # 19/20 (docs/results.md)
+  descent_speed_far_mps: 0.8
+  descent_speed_near_mps: 1.1
 sim:
   seed: 0
   uav:

@@ -152,6 +152,9 @@ def test_a_fast_pad_lost_on_the_first_pass_is_found_by_sweeping_across_its_predi
     track finds it and lands; flying the predicted track itself never sees it again."""
     mission = load_mission(ROOT / "missions/hard_straight_10mps.yaml")
     assert mission.fsm.search.pursuit_sweep_period_s is not None
+    # the scenario as measured: the descent of before (0.8 / 1.1 m/s), which loses this pad on the first pass
+    slow = mission.controller.model_copy(update={"descent_speed_far_mps": 0.8, "descent_speed_near_mps": 1.1})
+    mission = mission.model_copy(update={"controller": slow})
     search = mission.fsm.search.model_copy(update={"pursuit_sweep_period_s": None})
     straight = mission.model_copy(update={"fsm": mission.fsm.model_copy(update={"search": search})})
 
@@ -187,7 +190,7 @@ def test_a_circling_pad_lost_is_pursued_round_its_circle_not_out_along_a_tangent
     along a tangent (its centripetal acceleration carried in a straight line), and the pursuit
     follows it out (measured: 79 m from the pad, climbing to 15 m).  Coasting as a turning robot
     (the mission's estimator.coast_turning_after_s) it stays with the robot and keeps seeing it
-    (measured over the first 30 s: within 3.5 m, its starting distance; 819 fixes against 48)."""
+    (measured over the first 30 s: within 8.6 m, 291 fixes; the straight-line coast 62 m, 49 fixes)."""
     mission = load_mission(ROOT / "missions/hard_circle_3mps.yaml")
     assert mission.estimator.coast_turning_after_s is not None
     fsm = mission.fsm.model_copy(update={"mission_timeout_s": 30.0})
@@ -212,4 +215,4 @@ def test_a_circling_pad_lost_is_pursued_round_its_circle_not_out_along_a_tangent
     linear_far_m, linear_fixes = fly(linear)
     turning_far_m, turning_fixes = fly(turning)
     assert linear_far_m > 20.0
-    assert turning_far_m < 6.0 and turning_fixes > 5 * linear_fixes
+    assert turning_far_m < 10.0 and turning_fixes > 5 * linear_fixes

@@ -57,7 +57,9 @@ class CascadeOutput:
 
 
 def descent_speed_mps(cfg: ControllerConfig, height_m: float, search_height_m: float) -> float:
-    """Slow high up, faster close to the pad (the thesis's integral descent, as a plain law)."""
+    """From ``descent_speed_far_mps`` at the search height to ``descent_speed_near_mps`` at the
+    commit height, linearly (the thesis's integral descent, as a plain law; by default quicker high
+    up, where the camera's footprint is wide, and slower as the pad fills the view)."""
     if height_m > search_height_m:
         # back from a pursuit climb: the footprint is wide up there, the field of view no concern
         return cfg.descent_speed_high_mps
