@@ -489,10 +489,10 @@ class DelegateConfig(_Model):
     trim_max_m: PositiveFloat = Field(0.5, description="the trim's bound, horizontal, m")
     autopilot_params: dict[str, float] = Field(
         default_factory=dict,
-        description="autopilot parameters lander sets before take-off, and sets back to what they were "
-        "when the flight ends (PX4 SITL: MPC_XY_TRAJ_P 1.0 and MPC_JERK_AUTO 8, the approach its "
-        "precision landing flies to the target, docs/delegate.md); a name the autopilot does not "
-        "have, or a value it refuses, stops the flight on the ground",
+        description="autopilot parameters lander sets before take-off in delegate mode, and sets back "
+        "to what they were when the flight ends (PX4 SITL: MPC_XY_TRAJ_P 1.0 and MPC_JERK_AUTO 8, the "
+        "approach its precision landing flies to the target, docs/delegate.md); a name the autopilot "
+        "does not have, or a value it refuses, stops the flight on the ground",
     )
 
     @field_validator("autopilot_params")

@@ -111,9 +111,8 @@ class WireStats:
     setpoint_times_s: list[float] = field(default_factory=list)
     mode_requests: list[tuple[float, str, str]] = field(default_factory=list)  # (time, mode, result)
     landing_targets: list[tuple[float, int, int]] = field(default_factory=list)  # (time, frame, valid)
-    param_sets: list[tuple[float, str, float, bool]] = field(
-        default_factory=list
-    )  # (time, name, value, taken)
+    # every PARAM_SET: (time, name, value, whether it was taken)
+    param_sets: list[tuple[float, str, float, bool]] = field(default_factory=list)
 
 
 class FakeVehicle(asyncio.DatagramProtocol):
