@@ -170,7 +170,7 @@ def test_px4_precision_landing_takes_lander_targets_and_lands(px4: SitlInstall, 
     assert "Precland: switching to descend" in log, why  # PX4 took the targets: it descended over them
     assert "unsupported" not in log, why  # in the one frame v1.17 takes
     # With its approach at PX4's defaults EKF2's velocity error swung it 0.01-0.36 m off (33 flights);
-    # with the mission's MPC_XY_TRAJ_P 1 and MPC_JERK_AUTO 8, 0.02-0.20 m (30; docs/results.md).  This
+    # with the mission's MPC_XY_TRAJ_P 1 and MPC_JERK_AUTO 8, 0.02-0.24 m (34; docs/results.md).  This
     # bounds a gross fault (targets ignored, a frame or a sign wrong: metres off), not the
     # precision, which the head-to-head measures
     assert float(summary["touchdown_error_m"]) <= 0.5, why
