@@ -51,6 +51,14 @@ def _delegate(
     return m.model_copy(update={"controller": controller, "sim": sim})
 
 
+def _with_autopilot_params(mission: MissionConfig, params: dict[str, float]) -> MissionConfig:
+    """The mission with exactly these ``controller.delegate.autopilot_params``."""
+    delegate = mission.controller.delegate.model_copy(update={"autopilot_params": params})
+    return mission.model_copy(
+        update={"controller": mission.controller.model_copy(update={"delegate": delegate})}
+    )
+
+
 def _short(mission: MissionConfig) -> MissionConfig:
     """The same delegated landing, shorter in real time: airborne at 3 m, the pad 1 m off."""
     assert mission.sim is not None
@@ -166,12 +174,8 @@ async def _fly(mission: MissionConfig, path: Path | None = None) -> tuple[Flight
 def test_a_delegated_landing_over_mavlink_sends_targets_at_the_camera_rate_and_replays(
     tmp_path: Path,
 ) -> None:
-    mission = _delegate()
     params = {"MPC_XY_TRAJ_P": 1.0, "MPC_JERK_AUTO": 8.0}
-    delegate = mission.controller.delegate.model_copy(update={"autopilot_params": params})
-    mission = mission.model_copy(
-        update={"controller": mission.controller.model_copy(update={"delegate": delegate})}
-    )
+    mission = _with_autopilot_params(_delegate(), params)
     path = tmp_path / "delegate.mcap"
     summary, flight = asyncio.run(_fly(mission, path))
     # the stand-in lands within PX4's 0.2 m acceptance radius of the target, as PX4 SITL did: on
@@ -223,12 +227,8 @@ def test_a_delegated_landing_over_mavlink_sends_targets_at_the_camera_rate_and_r
 
 
 def test_a_parameter_the_autopilot_lacks_stops_delegate_mode_on_the_ground() -> None:
-    mission = _short(_delegate())
     params = {"MPC_XY_TRAJ_P": 1.0, "MPC_NOT_THERE": 2.0}
-    delegate = mission.controller.delegate.model_copy(update={"autopilot_params": params})
-    mission = mission.model_copy(
-        update={"controller": mission.controller.model_copy(update={"delegate": delegate})}
-    )
+    mission = _with_autopilot_params(_short(_delegate()), params)
     summary, flight = asyncio.run(_fly(mission))
     assert summary.outcome == "vehicle_error" and summary.exit_code == 3, summary.lines()
     assert "MPC_NOT_THERE is not a parameter of this autopilot" in summary.message
