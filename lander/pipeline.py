@@ -19,6 +19,7 @@ from lander.control.contact import ContactDetector, OnTheRoof
 from lander.control.delegate import OffsetTrim, landing_target
 from lander.control.landing import (
     DescentGate,
+    along_track_accel_mps2,
     descent_speed_mps,
     final_descent_speed_mps,
     final_descent_time_s,
@@ -280,7 +281,10 @@ class LandingPipeline:
             e = relative_lead_m(nav, vel, self._aim(est, height), est.velocity_ned_mps, c.lead_time_s)
             err_h = float(math.hypot(e[0], e[1]))
             rel_v = est.velocity_ned_mps - vel
-            accel = est.acceleration_ned_mps2
+            # in a turn the vehicle turns with the pad; a brake or a start it must catch up with
+            accel = along_track_accel_mps2(
+                est.velocity_ned_mps, est.acceleration_ned_mps2, c.horizontal.path_frame_min_speed_mps
+            )
             to_contact_s = final_descent_time_s(c, height)
             miss = predicted_miss_m(e, rel_v, to_contact_s, accel)
             td_speed = predicted_touchdown_speed_mps(rel_v, to_contact_s, accel)

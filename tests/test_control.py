@@ -10,7 +10,13 @@ from hypothesis import strategies as st
 
 from lander.config import CameraConfig, ControllerConfig, EstimatorConfig, GuardConfig, MountConfig
 from lander.control.contact import ContactDetector, OnTheRoof, SinkRate
-from lander.control.landing import LandingController, final_descent_speed_mps, final_descent_time_s
+from lander.control.landing import (
+    LandingController,
+    along_track_accel_mps2,
+    final_descent_speed_mps,
+    final_descent_time_s,
+    predicted_miss_m,
+)
 from lander.control.view import wide_axis_heading_deg, wide_axis_yaw_deg
 from lander.estimation.target import TargetFilter
 
@@ -171,6 +177,51 @@ def test_a_non_finite_pad_velocity_leaves_the_integral_usable() -> None:
     out = ctrl.track(vehicle, np.zeros(3), pad, np.array([1.0, 0.0, 0.0]), 0.0, 0.05, integrate=True)
     assert out.pid is not None and all(math.isfinite(v) for v in out.pid.i_mps)
     assert out.velocity_ned_mps[0] > 0.0  # still following the pad north
+
+
+def test_the_lead_across_a_turn_is_where_the_pad_will_be_along_a_brake_the_feedforward() -> None:
+    # On the pad, moving with it, as a 3 m/s robot turns (1.8 m/s² across its path): the position
+    # term sees only how far the turn moves the pad in the lead time (½·a·L²); it once compared
+    # against the feed-forward velocity (a·τ faster across the path), which held the vehicle
+    # τ·a·L inside the circle.
+    ctrl = LandingController(CFG)
+    pad_v = np.array([3.0, 0.0, 0.0])
+    accel = np.array([0.0, 1.8, 0.0])
+    out = ctrl.track(np.zeros(3), pad_v, np.zeros(3), pad_v, 0.0, 0.05, 1.0, accel)
+    assert out.pid is not None
+    lead_s = CFG.lead_time_s
+    a_used = 1.8 - CFG.pad_accel_deadband_mps2  # the dead band shrinks the estimate
+    expected_p = CFG.horizontal.kp_per_s * 0.5 * a_used * lead_s**2
+    assert out.pid.p_mps[1] == pytest.approx(expected_p, rel=0.05)
+    assert abs(out.pid.p_mps[0]) < 1e-9
+    # the feed-forward still asks for the velocity the pad will have one inner-loop lag from now
+    assert out.feedforward_mps[1] == pytest.approx(a_used * CFG.accel_feedforward_s, rel=0.01)
+    # Braking, the lead takes the feed-forward's velocity along the track: the filter's estimate
+    # of a brake lags, and the longer horizon makes up for it.
+    ctrl.reset()
+    brake = ctrl.track(np.zeros(3), pad_v, np.zeros(3), pad_v, 0.0, 0.05, 1.0, np.array([-1.5, 0.0, 0.0]))
+    assert brake.pid is not None
+    slowing = (1.5 - CFG.pad_accel_deadband_mps2) * CFG.accel_feedforward_s
+    assert brake.pid.p_mps[0] == pytest.approx(-CFG.horizontal.kp_per_s * slowing * lead_s, rel=0.05)
+    assert abs(brake.pid.p_mps[1]) < 1e-9
+
+
+def test_a_turn_is_followed_a_brake_is_not() -> None:
+    # The predicted miss carries on only the part of the pad's acceleration along its track.
+    v = np.array([3.0, 0.0, 0.0])
+    turn = along_track_accel_mps2(v, np.array([0.0, 1.8, 0.0]), 0.5)
+    brake = along_track_accel_mps2(v, np.array([-3.0, 0.0, 0.0]), 0.5)
+    both = along_track_accel_mps2(v, np.array([-1.0, 1.8, 0.0]), 0.5)
+    start = along_track_accel_mps2(np.array([0.1, 0.0, 0.0]), np.array([0.0, 1.5, 0.0]), 0.5)
+    assert turn is not None and brake is not None and both is not None and start is not None
+    assert np.allclose(turn, 0.0)
+    assert np.allclose(brake, [-3.0, 0.0, 0.0])
+    assert np.allclose(both, [-1.0, 0.0, 0.0])
+    assert np.allclose(start, [0.0, 1.5, 0.0])  # too slow to have a track: all of it counts
+    assert along_track_accel_mps2(v, None, 0.5) is None
+    # centred over a circling pad and moving with it, the turn predicts no miss; a brake does
+    assert predicted_miss_m(np.zeros(3), np.zeros(3), 0.9, turn) == pytest.approx(0.0)
+    assert predicted_miss_m(np.zeros(3), np.zeros(3), 0.9, brake) > 1.0
 
 
 def test_the_wide_axis_of_the_image_and_the_yaw_that_lays_it_along_a_path() -> None:

@@ -100,6 +100,26 @@ def final_descent_time_s(cfg: ControllerConfig, height_m: float) -> float:
     return hold_m / v_end + (v_ramp_top - v_end) / decel + cap_m / v_top
 
 
+def along_track_accel_mps2(
+    pad_velocity_mps: Vec, pad_accel_mps2: Vec | None, min_speed_mps: float
+) -> Vec | None:
+    """The part of a moving pad's acceleration along its track: its braking or speeding up.
+    Across the track (a turn) the vehicle follows it, as the feed-forward turns with the pad, so
+    only a change of speed opens a gap during the committed descent.  A pad slower than
+    ``min_speed_mps`` has no track to speak of: all of its acceleration counts."""
+    if pad_accel_mps2 is None:
+        return None
+    vn, ve = float(pad_velocity_mps[0]), float(pad_velocity_mps[1])
+    speed = math.hypot(vn, ve)
+    if not speed >= min_speed_mps:
+        return pad_accel_mps2
+    un, ue = vn / speed, ve / speed
+    along = un * float(pad_accel_mps2[0]) + ue * float(pad_accel_mps2[1])
+    out = np.array(pad_accel_mps2, dtype=np.float64)
+    out[0], out[1] = along * un, along * ue
+    return out
+
+
 def predicted_miss_m(
     error_m: Vec,
     relative_velocity_mps: Vec,
@@ -130,6 +150,20 @@ def relative_lead_m(
 ) -> Vec:
     """Pad minus vehicle, both predicted ``lead_time_s`` ahead at their current velocities."""
     return (pad_ned_m - vehicle_ned_m) + (pad_velocity_mps - vehicle_velocity_mps) * lead_time_s
+
+
+def _velocity_change_mps(pad_velocity_mps: Vec, accel_mps2: Vec, horizon_s: float) -> Vec:
+    """How the pad's velocity changes over ``horizon_s`` at ``accel_mps2``.  A braking robot stops,
+    it does not reverse: the velocity it will have is at least zero along its motion (the bank's
+    constant-acceleration model would carry on)."""
+    dv = horizon_s * np.array([float(accel_mps2[0]), float(accel_mps2[1]), 0.0])
+    vn, ve = float(pad_velocity_mps[0]), float(pad_velocity_mps[1])
+    speed = math.hypot(vn, ve)
+    if speed > 1e-6:
+        along = (dv[0] * vn + dv[1] * ve) / speed
+        if along < -speed:
+            dv[:2] -= (along + speed) * np.array([vn, ve]) / speed
+    return dv
 
 
 class LandingController:
@@ -237,6 +271,18 @@ class LandingController:
             if math.isfinite(heading):  # an infinite velocity must not turn the integral into NaN
                 self.path_heading_rad = heading
 
+    def _pad_accel_mps2(self, pad_accel_mps2: Vec | None) -> Vec | None:
+        """The pad's estimated acceleration as the feed-forward uses it: capped, and shrunk by a
+        dead band (a straight-driving pad's estimated acceleration is noise)."""
+        if pad_accel_mps2 is None or not np.all(np.isfinite(pad_accel_mps2)):
+            return None
+        ax, ay, _ = limit_norm(
+            float(pad_accel_mps2[0]), float(pad_accel_mps2[1]), self.cfg.max_pad_accel_mps2
+        )
+        size = math.hypot(ax, ay)
+        shrink = max(0.0, 1.0 - self.cfg.pad_accel_deadband_mps2 / size) if size > 0.0 else 0.0
+        return np.array([ax * shrink, ay * shrink, 0.0])
+
     def track(
         self,
         vehicle_ned_m: Vec,
@@ -258,34 +304,36 @@ class LandingController:
         weight = clamp(feedforward_weight, 0.0, 1.0)
         pad_velocity_mps = pad_velocity_mps * weight
         self._follow_heading(pad_velocity_mps)
-        if pad_accel_mps2 is not None and np.all(np.isfinite(pad_accel_mps2)):
+        lead_velocity_mps = pad_velocity_mps
+        accel = self._pad_accel_mps2(pad_accel_mps2)
+        if accel is not None:
             # Where the pad's velocity is going: the inner loop lags by about its time constant,
             # so ask now for the velocity the pad will have then (a turning robot's centripetal
             # acceleration is otherwise a steady lag).
-            ax, ay, _ = limit_norm(
-                float(pad_accel_mps2[0]), float(pad_accel_mps2[1]), self.cfg.max_pad_accel_mps2
+            feedforward_mps = pad_velocity_mps + _velocity_change_mps(
+                pad_velocity_mps, weight * accel, self.cfg.accel_feedforward_s
             )
-            # shrink by a dead band: a straight-driving pad's estimated acceleration is noise
-            size = math.hypot(ax, ay)
-            shrink = max(0.0, 1.0 - self.cfg.pad_accel_deadband_mps2 / size) if size > 0.0 else 0.0
-            ax, ay = ax * shrink, ay * shrink
-            tau = self.cfg.accel_feedforward_s
-            dv = weight * tau * np.array([ax, ay, 0.0])
-            # A braking robot stops, it does not reverse: the velocity it will have is at least
-            # zero along its motion (the bank's constant-acceleration model would carry on).
-            vn, ve = float(pad_velocity_mps[0]), float(pad_velocity_mps[1])
-            speed = math.hypot(vn, ve)
-            if speed > 1e-6:
-                along = (dv[0] * vn + dv[1] * ve) / speed
-                if along < -speed:
-                    dv[:2] -= (along + speed) * np.array([vn, ve]) / speed
-            pad_velocity_mps = pad_velocity_mps + dv
+            # The lead compares positions one lead time ahead.  Along the track it takes the
+            # feed-forward's velocity: the filter's estimate of a brake or a start lags, and that
+            # longer horizon makes up for it (stop-and-go 38/40 with it, 29/40 without).  Across
+            # the track the pad's velocity at the lead's midpoint: a turn moves the pad only
+            # ½·a·L² across, and a·τ there held the vehicle τ·a·L inside the circle (0.3-0.5 m on
+            # a 3 m/s circle of 5 m radius, outside the descent cone until the mission timed out).
+            along = along_track_accel_mps2(
+                pad_velocity_mps, accel, self.cfg.horizontal.path_frame_min_speed_mps
+            )
+            assert along is not None
+            across = (accel - along) * weight
+            lead_velocity_mps = feedforward_mps - across * (
+                self.cfg.accel_feedforward_s - 0.5 * self.cfg.lead_time_s
+            )
+            pad_velocity_mps = feedforward_mps
         # Lead: compare where both will be one lead time ahead (the inner loop's lag), not where
         # the pad was seen; latency is already removed by the estimator.
         e = relative_lead_m(
-            vehicle_ned_m, vehicle_velocity_mps, pad_ned_m, pad_velocity_mps, self.cfg.lead_time_s
+            vehicle_ned_m, vehicle_velocity_mps, pad_ned_m, lead_velocity_mps, self.cfg.lead_time_s
         )
-        rel_v = pad_velocity_mps - vehicle_velocity_mps
+        rel_v = lead_velocity_mps - vehicle_velocity_mps
         terms = self.pid.step(
             (float(e[0]), float(e[1])),
             (float(rel_v[0]), float(rel_v[1])),
