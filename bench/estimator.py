@@ -1,6 +1,8 @@
-"""The target estimator on the robot's true motion: the IMM bank against the Singer filter alone.
+"""The target estimator on the robot's true motion: the motion models side by side.
 
-(The Singer filter is the default: the bank estimates better here, and landed less in closed loop.)
+Singer with its acceleration decaying over 1.5 s is the default; the circle missions set 4 s, and
+``hard_circle_3mps`` flies the turning model.  The IMM bank estimates well here and landed less in
+closed loop (docs/results.md).
 
 The same noisy, delayed, partly dropped fixes of each path go to both filters (sim/estimator_eval.py);
 printed are the RMS and p95 horizontal position and velocity errors over seeds, per path type.
@@ -28,7 +30,9 @@ PATHS = {
     "stop-and-go 3 m/s²": SimUgvConfig(path=UgvPath.STOP_AND_GO, speed_mps=2.0, accel_mps2=3.0),
 }
 FILTERS = {
-    "singer": EstimatorConfig(models=[MotionModel.SINGER]),
+    "singer 1.5 s": EstimatorConfig(models=[MotionModel.SINGER]),
+    "singer 4 s": EstimatorConfig(models=[MotionModel.SINGER], accel_time_constant_s=4.0),
+    "turning 4 s": EstimatorConfig(models=[MotionModel.TURNING], accel_time_constant_s=4.0),
     "imm cv+ca+singer": EstimatorConfig(
         models=[MotionModel.CONSTANT_VELOCITY, MotionModel.CONSTANT_ACCELERATION, MotionModel.SINGER]
     ),

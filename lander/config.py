@@ -310,6 +310,7 @@ class MotionModel(StrEnum):
     CONSTANT_VELOCITY = "constant_velocity"
     CONSTANT_ACCELERATION = "constant_acceleration"
     SINGER = "singer"
+    TURNING = "turning"
 
 
 class VelocityErrorConfig(_Model):
@@ -347,7 +348,8 @@ class EstimatorConfig(_Model):
         min_length=1,
         description="the interacting multiple model bank (estimation/models.py); one model is a plain "
         "Kalman filter.  [constant_velocity, constant_acceleration, singer] estimates better on the "
-        "robot's motion but landed stop-and-go less often in closed loop (docs/results.md)",
+        "robot's motion but landed stop-and-go less often in closed loop; [turning] follows a circling "
+        "robot closest (hard_circle_3mps flies it) (docs/results.md)",
     )
     model_sojourn_s: PositiveFloat = Field(
         4.0, description="mean time the robot keeps one motion model before switching, seconds"
@@ -362,8 +364,13 @@ class EstimatorConfig(_Model):
     process_jerk_std_mps3: NonNegFloat = Field(
         1.5, description="how fast the pad's acceleration changes, m/s³"
     )
+    turning_jerk_std_mps3: NonNegFloat = Field(
+        0.3, description="turning model: how fast the pad's turn and its braking change (white jerk), m/s³"
+    )
     accel_time_constant_s: PositiveFloat = Field(
-        1.5, description="the estimated acceleration decays over this time when not observed, s"
+        1.5,
+        description="the estimated acceleration decays over this time when not observed, s (a robot "
+        "that keeps turning: longer, as hard_circle_2mps's 4 s)",
     )
     accel_horizon_s: PositiveFloat | None = Field(
         None,

@@ -66,6 +66,44 @@ def test_bank_velocity_error_against_the_singer_filter(ugv: SimUgvConfig, max_ra
     assert bank <= max_ratio * singer, (bank, singer)
 
 
+def test_the_turning_model_follows_a_circle_closer_than_singer_and_a_straight_line_as_well() -> None:
+    """On a 3 m/s circle of 5 m radius Singer's decaying acceleration trails the rotating one; the
+    turning model keeps its size and turns it (bench/estimator.py: 0.188 -> 0.126 m/s RMS).  On a
+    straight line it must not invent a turn."""
+    turning = EstimatorConfig(models=[MotionModel.TURNING])
+    singer = EstimatorConfig(models=[MotionModel.SINGER])
+
+    def rms(cfg: EstimatorConfig, ugv: SimUgvConfig) -> float:
+        return float(np.mean([track_errors(cfg, ugv, s, duration_s=15.0).rms_velocity_mps for s in range(3)]))
+
+    circle = SimUgvConfig(path=UgvPath.CIRCLE, speed_mps=3.0, circle_radius_m=5.0)
+    straight = SimUgvConfig(path=UgvPath.STRAIGHT, speed_mps=3.0)
+    assert rms(turning, circle) < 0.8 * rms(singer, circle)
+    assert rms(turning, straight) <= rms(singer, straight)
+
+
+def test_the_turning_model_turns_its_acceleration_with_the_track() -> None:
+    """Its F about a mean driving north at 3 m/s, accelerating 1.8 m/s² east (a 0.6 rad/s turn):
+    a second on, the acceleration has turned 0.6 rad and kept its size, and the velocity its."""
+    from lander.estimation.models import transition
+
+    cfg = EstimatorConfig(models=[MotionModel.TURNING])
+    x = np.zeros(9)
+    x[3], x[7] = 3.0, 1.8
+    f, q = transition(MotionModel.TURNING, cfg, 1.0, x)
+    x1 = f @ x
+    assert math.hypot(x1[6], x1[7]) == pytest.approx(1.8, rel=1e-6)
+    assert math.atan2(-x1[6], x1[7]) == pytest.approx(0.6, abs=1e-6)  # east, turning to the north's left
+    assert math.hypot(x1[3], x1[4]) == pytest.approx(3.0, rel=0.03)
+    assert np.all(np.isfinite(q)) and np.all(np.linalg.eigvalsh(q) > -1e-12)
+    # too slow to have a heading: Singer's
+    slow = x.copy()
+    slow[3] = 0.1
+    assert np.allclose(
+        transition(MotionModel.TURNING, cfg, 1.0, slow)[0], transition(MotionModel.SINGER, cfg, 1.0)[0]
+    )
+
+
 def test_a_long_prediction_coasts_at_the_velocity_reached_past_the_horizon() -> None:
     """A pad seen speeding up (0.5 s at 2 m/s², from 7 m/s) and then lost: within the horizon the
     prediction carries the acceleration as before; past it, the velocity holds and the position

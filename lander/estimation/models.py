@@ -8,6 +8,9 @@ conversions; a model that has no acceleration simply drives it to zero.
 - Singer: a manoeuvring robot (a turn's rotating acceleration): the acceleration is a state that
   decays back to zero, with white jerk.  Alone, it was the estimator before the bank (a compromise
   that helps circles and hurts stop-and-go).
+- turning: a robot that drives where it heads.  Its acceleration across the track keeps its size
+  and turns with the heading; along the track it decays as Singer's.  Linear about the mean's turn
+  rate (so F depends on the state); Singer's below 0.3 m/s.
 
 Out of view for long, the mean can instead coast as a ground robot drives (``coast_turning``): its
 speed along its track, its heading turning at the rate its acceleration across the track says.
@@ -43,13 +46,68 @@ def _white_jerk_q(sigma: float, dt: float) -> Mat:
     )
 
 
-def transition(model: MotionModel, cfg: EstimatorConfig, dt: float) -> tuple[Mat, Mat]:
-    """State transition F and process noise Q over ``dt`` seconds."""
+def _rotation(angle_rad: float) -> NDArray[np.float64]:
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+    return np.array([[c, -s], [s, c]])
+
+
+def _turning_f(cfg: EstimatorConfig, dt: float, x: NDArray[np.float64]) -> Mat | None:
+    """The turning model's F about the mean ``x``: the horizontal acceleration splits into along
+    the track (decaying as Singer's does) and across it, which keeps its size and turns with the
+    heading at the rate it turns the velocity (a_across / speed, at most ``max_turn_rate_deg_s``).
+    Linear for that turn rate, which the mean gives; None below 0.3 m/s, where the heading is
+    unknown."""
+    vn, ve = float(x[3]), float(x[4])
+    speed = math.hypot(vn, ve)
+    if speed < 0.3:
+        return None
+    t = np.array([vn, ve]) / speed
+    n = np.array([-t[1], t[0]])
+    limit = math.radians(cfg.max_turn_rate_deg_s)
+    turn_rate = max(-limit, min(limit, float(n @ x[6:8]) / speed))
+    steps = min(max(1, math.ceil(dt / 0.02)), 50)
+    h = dt / steps
+    rot = _rotation(turn_rate * h)
+    decay = math.exp(-h / cfg.accel_time_constant_s)
+    horizontal = np.eye(6)
+    for _ in range(steps):
+        # one step: along the track the acceleration decays, across it is kept, and both turn
+        # with the track (so the next step splits them along the turned heading); p and v
+        # integrate the step's mean acceleration
+        a_step = rot @ (np.outer(n, n) + decay * np.outer(t, t))
+        step = np.eye(6)
+        step[0:2, 2:4] = np.eye(2) * h
+        step[0:2, 4:6] = 0.25 * h * h * (np.eye(2) + a_step)
+        step[2:4, 4:6] = 0.5 * h * (np.eye(2) + a_step)
+        step[4:6, 4:6] = a_step
+        horizontal = step @ horizontal
+        t, n = rot @ t, rot @ n
+    f = np.eye(9)
+    f[2, 5] = dt
+    idx = [0, 1, 3, 4, 6, 7]
+    f[np.ix_(idx, idx)] = horizontal
+    return f
+
+
+def transition(
+    model: MotionModel, cfg: EstimatorConfig, dt: float, x: NDArray[np.float64] | None = None
+) -> tuple[Mat, Mat]:
+    """State transition F and process noise Q over ``dt`` seconds (the turning model's F depends
+    on the mean ``x``; without one, or slower than it can turn, it is Singer's)."""
     dt = max(dt, 0.0)
     f = np.eye(9)
     q = np.zeros((9, 9))
     f[0:3, 3:6] = np.eye(3) * dt
-    if model is MotionModel.CONSTANT_VELOCITY:
+    turning = _turning_f(cfg, dt, x) if model is MotionModel.TURNING and x is not None else None
+    if turning is not None:
+        f = turning
+        alpha = 1.0 / cfg.accel_time_constant_s  # vertical: as Singer's
+        decay = math.exp(-alpha * dt)
+        f[2, 8] = (alpha * dt - 1.0 + decay) / (alpha * alpha)
+        f[5, 8] = (1.0 - decay) / alpha
+        f[8, 8] = decay
+        horizontal_accel, horizontal_jerk = cfg.process_accel_std_mps2, cfg.turning_jerk_std_mps3
+    elif model is MotionModel.CONSTANT_VELOCITY:
         f[6:9, 6:9] = 0.0  # no acceleration in this model: whatever was mixed in is dropped
         horizontal_accel, horizontal_jerk = cfg.cv_accel_std_mps2, 0.0
     elif model is MotionModel.CONSTANT_ACCELERATION:

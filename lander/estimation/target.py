@@ -144,7 +144,7 @@ class TargetFilter:
                 for i in range(len(self.models)):
                     d = self.xs[i] - x0
                     p0 += w[i] * (self.ps[i] + np.outer(d, d))
-            f, q = transition(model, self._cfg, dt)
+            f, q = transition(model, self._cfg, dt, x0)
             out.append((self._coast(model, x0, dt, f), f @ p0 @ f.T + q))
         return c, out
 
@@ -164,7 +164,7 @@ class TargetFilter:
         horizon_s = self._cfg.accel_horizon_s
         if horizon_s is None or dt <= horizon_s:
             return f @ x0
-        f_h, _ = transition(model, self._cfg, horizon_s)
+        f_h, _ = transition(model, self._cfg, horizon_s, x0)
         x = f_h @ x0
         x[0:3] += x[3:6] * (dt - horizon_s)
         x[6:9] = 0.0
