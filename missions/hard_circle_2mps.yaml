@@ -7,6 +7,10 @@ estimator:
   autopilot_velocity_error:
     enabled: true
     natural_frequency_rad_s: 8.0
+  # A circling robot's acceleration lasts: decaying over 1.5 s (the default) the estimate held it a
+  # third short, and with the lead on where the pad will be the touchdown p95 was 0.156 m against
+  # 0.083 at 4 s (seeds 0-39, 40/40 either way; docs/results.md, 2026-12-17)
+  accel_time_constant_s: 4.0
 fsm:
   search_altitude_m: 6.0
 sim:
