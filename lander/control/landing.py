@@ -109,6 +109,10 @@ def along_track_accel_mps2(
     ``min_speed_mps`` has no track to speak of: all of its acceleration counts."""
     if pad_accel_mps2 is None:
         return None
+    return _along_track(pad_velocity_mps, pad_accel_mps2, min_speed_mps)
+
+
+def _along_track(pad_velocity_mps: Vec, pad_accel_mps2: Vec, min_speed_mps: float) -> Vec:
     vn, ve = float(pad_velocity_mps[0]), float(pad_velocity_mps[1])
     speed = math.hypot(vn, ve)
     if not speed >= min_speed_mps:
@@ -319,10 +323,7 @@ class LandingController:
             # the track the pad's velocity at the lead's midpoint: a turn moves the pad only
             # ½·a·L² across, and a·τ there held the vehicle τ·a·L inside the circle (0.3-0.5 m on
             # a 3 m/s circle of 5 m radius, outside the descent cone until the mission timed out).
-            along = along_track_accel_mps2(
-                pad_velocity_mps, accel, self.cfg.horizontal.path_frame_min_speed_mps
-            )
-            assert along is not None
+            along = _along_track(pad_velocity_mps, accel, self.cfg.horizontal.path_frame_min_speed_mps)
             across = (accel - along) * weight
             lead_velocity_mps = feedforward_mps - across * (
                 self.cfg.accel_feedforward_s - 0.5 * self.cfg.lead_time_s
