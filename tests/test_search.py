@@ -9,7 +9,14 @@ from pathlib import Path
 
 import pytest
 
-from lander.config import IntrinsicsConfig, MissionConfig, SearchConfig, SearchPattern, load_mission
+from lander.config import (
+    IntrinsicsConfig,
+    MissionConfig,
+    MotionModel,
+    SearchConfig,
+    SearchPattern,
+    load_mission,
+)
 from lander.control.search import (
     SearchFollower,
     footprint_m,
@@ -186,17 +193,22 @@ def test_a_fast_pad_lost_on_the_first_pass_is_found_by_sweeping_across_its_predi
 
 
 def test_a_circling_pad_lost_is_pursued_round_its_circle_not_out_along_a_tangent() -> None:
-    """The 3 m/s circle, seed 0: lost in the turn, the model's own prediction speeds the pad up
-    along a tangent (its centripetal acceleration carried in a straight line), and the pursuit
-    follows it out (measured: 79 m from the pad, climbing to 15 m).  Coasting as a turning robot
-    (the mission's estimator.coast_turning_after_s) it stays with the robot and keeps seeing it
-    (measured over the first 30 s: within 8.6 m, 291 fixes; the straight-line coast 62 m, 49 fixes)."""
+    """The 3 m/s circle with the Singer filter (as the mission flew before its turning model),
+    seed 1: lost in the turn, the model's own prediction speeds the pad up along a tangent (its
+    centripetal acceleration carried in a straight line), and the pursuit follows it out.
+    Coasting as a turning robot (the mission's estimator.coast_turning_after_s) it stays with the
+    robot and keeps seeing it (measured over the first 30 s: within 3.5 m, 220 fixes, landed; the
+    straight-line coast 61 m, 32 fixes)."""
     mission = load_mission(ROOT / "missions/hard_circle_3mps.yaml")
     assert mission.estimator.coast_turning_after_s is not None
+    singer = mission.estimator.model_copy(
+        update={"models": [MotionModel.SINGER], "accel_time_constant_s": 1.5}
+    )
+    controller = mission.controller.model_copy(update={"accel_feedforward_s": 1.2})
     fsm = mission.fsm.model_copy(update={"mission_timeout_s": 30.0})
-    turning = mission.model_copy(update={"fsm": fsm})
+    turning = mission.model_copy(update={"fsm": fsm, "estimator": singer, "controller": controller})
     linear = turning.model_copy(
-        update={"estimator": mission.estimator.model_copy(update={"coast_turning_after_s": None})}
+        update={"estimator": singer.model_copy(update={"coast_turning_after_s": None})}
     )
 
     def fly(m: MissionConfig) -> tuple[float, int]:
@@ -209,7 +221,7 @@ def test_a_circling_pad_lost_is_pursued_round_its_circle_not_out_along_a_tangent
             seen["far_m"] = max(seen["far_m"], math.hypot(q[0] - pad[0], q[1] - pad[1]))
             seen["fixes"] += inp.frame is not None and inp.frame.fix is not None
 
-        run_landing(m, seed=0, on_tick=watch)
+        run_landing(m, seed=1, on_tick=watch)
         return seen["far_m"], int(seen["fixes"])
 
     linear_far_m, linear_fixes = fly(linear)
