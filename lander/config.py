@@ -494,6 +494,12 @@ class DelegateConfig(_Model):
         "around the autopilot's; 0: off",
     )
     trim_max_m: PositiveFloat = Field(0.5, description="the trim's bound, horizontal, m")
+    offset_gain: Annotated[float, Field(ge=1.0, le=4.0, allow_inf_nan=False)] = Field(
+        1.0,
+        description="send the pad's horizontal offset from the vehicle times this: the autopilot's "
+        "approach to its target (PX4: MPC_XY_TRAJ_P, at most 1/s) then closes it this much faster, the "
+        "P of a PI loop around the autopilot's whose I is the trim; 1: the pad where it is",
+    )
     autopilot_params: dict[str, float] = Field(
         default_factory=dict,
         description="autopilot parameters lander sets before take-off in delegate mode, and sets back "

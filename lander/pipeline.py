@@ -236,7 +236,14 @@ class LandingPipeline:
         shift = must_fly * d.lead_s
         shift[:2] += trim
         return landing_target(
-            t, pad_ned, nav, pos + shift, tel.attitude, self.pad_radius_m, self.target_frame
+            t,
+            pad_ned,
+            nav,
+            pos + shift,
+            tel.attitude,
+            self.pad_radius_m,
+            self.target_frame,
+            offset_gain=d.offset_gain,
         )
 
     def _ingest(self, frame: FrameResult | None) -> UpdateResult | None:

@@ -96,6 +96,10 @@ def test_the_target_in_every_frame_an_autopilot_takes() -> None:
     assert landing_target(7.0, _estimate((11.0, 20.5, 0.0)), nav, autopilot, nan, 0.2, None) is None
     framed = landing_target(7.0, _estimate((11.0, 20.5, 0.0)), nav, autopilot, att, 0.2, TargetFrame.ANGLES)
     assert framed is not None and framed.frame is TargetFrame.ANGLES
+    # a quicker approach: the position carries twice the horizontal offset, the body forms the pad
+    quick = landing_target(7.0, _estimate((11.0, 20.5, 0.0)), nav, autopilot, att, 0.2, None, offset_gain=2.0)
+    assert quick is not None and quick.position_ned_m == pytest.approx((12.3, 20.8, 0.1))
+    assert quick.offset_frd_m == pytest.approx(t.offset_frd_m) and quick.angle_x_rad == t.angle_x_rad
 
 
 def test_lockstep_hands_over_when_centred_and_the_autopilot_lands() -> None:

@@ -79,15 +79,18 @@ def landing_target(
     attitude: Attitude,
     pad_radius_m: float,
     frame: TargetFrame | None,
+    offset_gain: float = 1.0,
 ) -> LandingTarget | None:
     """The pad as a landing target; None when any of it would not be finite (never send NaN).
 
     ``pad_ned_m`` (the estimate, or a fix) and ``nav_ned_m`` are in the dead-reckoned frame the
     estimate lives in, ``autopilot_ned_m`` is the autopilot's own position: the offset between pad
-    and vehicle is carried over into the autopilot's frame.
+    and vehicle is carried over into the autopilot's frame.  The position carries the horizontal
+    offset times ``offset_gain`` (an approach that quicker); the body-frame forms the pad itself.
     """
     offset_ned = np.asarray(pad_ned_m, np.float64) - nav_ned_m
     position_ned = autopilot_ned_m + offset_ned
+    position_ned[:2] += (offset_gain - 1.0) * offset_ned[:2]
     angles = (attitude.roll_rad, attitude.pitch_rad, attitude.yaw_rad)
     if not all(math.isfinite(a) for a in angles):
         return None
