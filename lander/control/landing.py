@@ -325,6 +325,7 @@ class LandingController:
             # a 3 m/s circle of 5 m radius, outside the descent cone until the mission timed out).
             along = _along_track(pad_velocity_mps, accel, self.cfg.horizontal.path_frame_min_speed_mps)
             across = (accel - along) * weight
+            # the feed-forward, its across-track part taken back from τ to the lead's midpoint
             lead_velocity_mps = feedforward_mps - across * (
                 self.cfg.accel_feedforward_s - 0.5 * self.cfg.lead_time_s
             )

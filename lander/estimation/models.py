@@ -51,20 +51,36 @@ def _rotation(angle_rad: float) -> NDArray[np.float64]:
     return np.array([[c, -s], [s, c]])
 
 
+# slower than this a robot's heading is unknown: neither turning prediction turns it
+_MIN_TURN_SPEED_MPS = 0.3
+
+
+def _track_turn(
+    x: NDArray[np.float64], max_turn_rate_rad_s: float
+) -> tuple[float, NDArray[np.float64], float] | None:
+    """The mean's speed, unit tangent (north, east) and the turn rate its acceleration across the
+    track gives (a_across / speed, positive turning right, bounded); None below
+    ``_MIN_TURN_SPEED_MPS``."""
+    vn, ve = float(x[3]), float(x[4])
+    speed = math.hypot(vn, ve)
+    if not speed >= _MIN_TURN_SPEED_MPS:
+        return None
+    t = np.array([vn, ve]) / speed
+    across = -float(x[6]) * t[1] + float(x[7]) * t[0]
+    return speed, t, max(-max_turn_rate_rad_s, min(max_turn_rate_rad_s, across / speed))
+
+
 def _turning_f(cfg: EstimatorConfig, dt: float, x: NDArray[np.float64]) -> Mat | None:
     """The turning model's F about the mean ``x``: the horizontal acceleration splits into along
     the track (decaying as Singer's does) and across it, which keeps its size and turns with the
     heading at the rate it turns the velocity (a_across / speed, at most ``max_turn_rate_deg_s``).
     Linear for that turn rate, which the mean gives; None below 0.3 m/s, where the heading is
     unknown."""
-    vn, ve = float(x[3]), float(x[4])
-    speed = math.hypot(vn, ve)
-    if speed < 0.3:
+    track = _track_turn(x, math.radians(cfg.max_turn_rate_deg_s))
+    if track is None:
         return None
-    t = np.array([vn, ve]) / speed
+    _, t, turn_rate = track
     n = np.array([-t[1], t[0]])
-    limit = math.radians(cfg.max_turn_rate_deg_s)
-    turn_rate = max(-limit, min(limit, float(n @ x[6:8]) / speed))
     steps = min(max(1, math.ceil(dt / 0.02)), 50)
     h = dt / steps
     rot = _rotation(turn_rate * h)
@@ -151,17 +167,14 @@ def coast_turning(
     """
     x = np.array(x0, np.float64)
     dt_s = max(dt_s, 0.0)
-    vn, ve = float(x[3]), float(x[4])
-    speed = math.hypot(vn, ve)
-    if speed < 0.3 or dt_s <= 0.0:
+    track = _track_turn(x, max_turn_rate_rad_s)
+    if track is None or dt_s <= 0.0:
         x[0:3] += x[3:6] * dt_s
         x[6:9] = 0.0
         return x
-    heading = math.atan2(ve, vn)
-    tn, te = vn / speed, ve / speed
-    along0 = float(x[6]) * tn + float(x[7]) * te
-    across = -float(x[6]) * te + float(x[7]) * tn  # positive: turning right (north to east)
-    turn_rate = max(-max_turn_rate_rad_s, min(max_turn_rate_rad_s, across / speed))
+    speed, t, turn_rate = track
+    heading = math.atan2(t[1], t[0])
+    along0 = float(x[6]) * t[0] + float(x[7]) * t[1]
     n_steps = min(max(1, math.ceil(dt_s / step_s)), 100)  # a long chase: coarser steps, bounded cost
     h = dt_s / n_steps
     pn, pe = float(x[0]), float(x[1])
