@@ -11,7 +11,7 @@ estimator:
   # with it (Singer's decays and trails a 0.6 rad/s turn a quarter short and 13 degrees behind).
   # Velocity RMS on the robot's true motion 0.188 -> 0.126 m/s (bench/estimator.py); with it the
   # acceleration's feed-forward is 0.8 s, not 1.2 (the acceleration is no longer short): seeds
-  # 0-59 landed 60/60, against 18/20 and 15/20 with Singer (docs/results.md)
+  # 0-79 landed 76/80 (0-19: 20/20); with Singer 18/20 and 15/20 on seeds 0-39 (docs/results.md)
   models: [turning]
   accel_time_constant_s: 4.0  # along the track the turning model decays as Singer's: as flown there
 controller:
