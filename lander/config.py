@@ -311,6 +311,7 @@ class MotionModel(StrEnum):
     CONSTANT_ACCELERATION = "constant_acceleration"
     SINGER = "singer"
     TURNING = "turning"
+    STATIONARY = "stationary"
 
 
 class VelocityErrorConfig(_Model):
@@ -356,6 +357,11 @@ class EstimatorConfig(_Model):
     )
     cv_accel_std_mps2: PositiveFloat = Field(
         0.15, description="constant-velocity and constant-acceleration models: white acceleration, m/s²"
+    )
+    stationary_drift_std_mps: PositiveFloat = Field(
+        0.02,
+        description="stationary model: the pad's horizontal position wanders as a white velocity of "
+        "this density (a parked robot rocks a little), m/s",
     )
     ca_jerk_std_mps3: PositiveFloat = Field(
         4.0, description="constant-acceleration model: white jerk (how fast braking starts), m/s³"

@@ -41,6 +41,41 @@ def test_the_bank_switches_to_constant_acceleration_when_the_robot_brakes() -> N
     assert max(starting) > 0.6
 
 
+STANDING_BANK = EstimatorConfig(
+    models=[MotionModel.STATIONARY, MotionModel.SINGER], stationary_drift_std_mps=0.05, model_sojourn_s=2.0
+)
+ST = str(MotionModel.STATIONARY)
+
+
+def test_the_stationary_model_says_a_braking_robot_has_stopped_within_half_a_second() -> None:
+    """Stop-and-go at 3 m/s² (stopped from 3.67 s to 6 s): the stationary model holds the bank
+    within 0.5 s of the stop and while the robot stands, and lets go within 0.4 s of the start;
+    driving, it stays out."""
+    e = track_errors(STANDING_BANK, BRAKING, seed=0, duration_s=9.0, frame_drop_prob=0.0)
+    at = {round(t, 2): p for t, _, _, p in e.series}
+
+    def prob(t: float) -> float:
+        return at[min(at, key=lambda k: abs(k - t))][ST]
+
+    assert max(prob(t) for t in np.arange(1.0, 3.0, 1 / 30)) < 0.2  # driving
+    assert all(prob(t) > 0.8 for t in np.arange(4.2, 6.0, 1 / 30))  # standing, from 0.5 s after the stop
+    assert prob(6.4) < 0.5  # driving off again
+
+
+def test_the_stationary_model_holds_a_standing_pad_still() -> None:
+    """F keeps the horizontal position and drops velocity and acceleration; Q lets the position
+    wander by the drift density only."""
+    from lander.estimation.models import transition
+
+    cfg = EstimatorConfig(stationary_drift_std_mps=0.05)
+    f, q = transition(MotionModel.STATIONARY, cfg, 0.5)
+    x = np.array([1.0, 2.0, -0.3, 2.0, -1.0, 0.0, 3.0, 1.0, 0.0])
+    y = f @ x
+    assert y[:2] == pytest.approx([1.0, 2.0]) and y[3:5] == pytest.approx([0.0, 0.0])
+    assert y[6:9] == pytest.approx([0.0, 0.0, 0.0])
+    assert q[0, 0] == pytest.approx(0.05**2 * 0.5) and q[3, 3] == 0.0
+
+
 def test_a_single_model_bank_is_the_plain_filter() -> None:
     f = TargetFilter(EstimatorConfig(models=[MotionModel.SINGER]))
     rng = np.random.default_rng(1)

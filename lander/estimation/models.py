@@ -8,6 +8,9 @@ conversions; a model that has no acceleration simply drives it to zero.
 - Singer: a manoeuvring robot (a turn's rotating acceleration): the acceleration is a state that
   decays back to zero, with white jerk.  Alone, it was the estimator before the bank (a compromise
   that helps circles and hurts stop-and-go).
+- stationary: a robot that stands (parked, or stopped between drives): no velocity, no
+  acceleration, its position wandering a little.  In a bank it says quickly that a braking robot
+  has stopped, where a moving model's velocity takes a second or more to decay.
 - turning: a robot that drives where it heads.  Its acceleration across the track keeps its size
   and turns with the heading; along the track it decays as Singer's.  Linear about the mean's turn
   rate (so F depends on the state); Singer's below 0.3 m/s.
@@ -123,6 +126,17 @@ def transition(
         f[5, 8] = (1.0 - decay) / alpha
         f[8, 8] = decay
         horizontal_accel, horizontal_jerk = cfg.process_accel_std_mps2, cfg.turning_jerk_std_mps3
+    elif model is MotionModel.STATIONARY:
+        # horizontally the position stays and velocity and acceleration are dropped; vertically
+        # as constant velocity (a roof's height hardly moves either way)
+        f = np.eye(9)
+        f[2, 5] = dt
+        f[3, 3] = f[4, 4] = 0.0
+        f[6:9, 6:9] = 0.0
+        for axis in range(2):
+            q[axis, axis] = cfg.stationary_drift_std_mps**2 * dt
+        q[np.ix_([2, 5], [2, 5])] = _white_accel_q(cfg.vertical_accel_std_mps2, dt)
+        return f, q
     elif model is MotionModel.CONSTANT_VELOCITY:
         f[6:9, 6:9] = 0.0  # no acceleration in this model: whatever was mixed in is dropped
         horizontal_accel, horizontal_jerk = cfg.cv_accel_std_mps2, 0.0

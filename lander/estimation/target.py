@@ -120,7 +120,10 @@ class TargetFilter:
         n = len(self.models)
         if n == 1:
             return np.ones((1, 1))
-        stay = math.exp(-max(dt, 0.0) / self._cfg.model_sojourn_s)
+        # the continuous-time chain that leaves each model at 1 / sojourn, to each other model
+        # alike: over a long prediction it tends to "any model alike", never to "surely another"
+        rate = n / (n - 1) / self._cfg.model_sojourn_s
+        stay = 1.0 / n + (1.0 - 1.0 / n) * math.exp(-rate * max(dt, 0.0))
         pi = np.full((n, n), (1.0 - stay) / (n - 1))
         np.fill_diagonal(pi, stay)
         return pi
@@ -153,6 +156,8 @@ class TargetFilter:
         as the robot was (models.coast_turning); else past ``accel_horizon_s``, at the velocity
         reached by then.  Either way the acceleration of the last fixes (often of a pad at the
         image's edge) is not carried on in a straight line; the covariance still grows by the model."""
+        if model is MotionModel.STATIONARY:
+            return f @ x0  # it stands: nothing to coast
         turn_after_s = self._cfg.coast_turning_after_s
         if turn_after_s is not None and dt > turn_after_s:
             if model is MotionModel.CONSTANT_VELOCITY:
