@@ -603,6 +603,19 @@ class ControllerConfig(_Model):
     descent_speed_high_mps: Annotated[float, Field(gt=0.0, le=5.0)] = Field(
         1.5, description="descent above the search altitude (after a pursuit climb), m/s"
     )
+    standing_probability: Annotated[float, Field(gt=0.0, le=1.0)] = Field(
+        0.8, description="the stationary model's probability from which the pad counts as standing"
+    )
+    standing_release_probability: Annotated[float, Field(ge=0.0, le=1.0)] = Field(
+        0.5,
+        description="and below which a standing pad counts as driving again (hysteresis: the "
+        "probability wavers by a few tenths while it stands)",
+    )
+    standing_descent_speed_mps: Annotated[float, Field(gt=0.0, le=5.0)] | None = Field(
+        None,
+        description="while the pad stands, descend at least this fast (a stop lasts seconds: the "
+        "landing must fit in it), m/s; null: the usual descent law",
+    )
     descent_cone_ratio: Annotated[float, Field(gt=0.0, le=5.0)] = Field(
         0.35, description="horizontal error allowed per metre of height for descending"
     )
@@ -673,6 +686,8 @@ class ControllerConfig(_Model):
             raise ValueError("commit_radius_m must not exceed pad_radius_m")
         if self.contact_speed_mps > self.commit_speed_mps:
             raise ValueError("contact_speed_mps must not exceed commit_speed_mps")
+        if self.standing_release_probability > self.standing_probability:
+            raise ValueError("standing_release_probability must not exceed standing_probability")
         return self
 
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from lander.config import AbortAction, MissionConfig
+from lander.config import AbortAction, MissionConfig, MotionModel
 from lander.control import make_controller
 from lander.control.base import Controller, ControlOutput, PhaseTargets, TargetKind, VehicleState
 from lander.control.contact import ContactDetector, OnTheRoof
@@ -116,6 +116,7 @@ class LandingPipeline:
         self.lean_ne: tuple[float, float] | None = None  # the lean now (view features only)
         self.search_target_ne_m: tuple[float, float] | None = None
         self.descent_gate: DescentGate | None = None
+        self.pad_standing = False  # the stationary model's verdict, with hysteresis (_update_standing)
         # delegate mode: the pad's size for the target's angular size, the frame asked for
         self.pad_radius_m = max(
             math.hypot(*mk.center_xy_m) + mk.side_m / math.sqrt(2.0) for mk in mission.pad.markers
@@ -181,6 +182,7 @@ class LandingPipeline:
 
         self.search_target_ne_m = None
         self.descent_gate = None
+        self.pad_standing = self._update_standing(est)
         setpoint, command, control = self._act(t, dt, tel, pos, nav, vel, est, pos_ok, height, err_h)
         if setpoint is not None and pos_ok:
             # the autopilot flies its setpoint minus its velocity error: ask for that much more
@@ -625,6 +627,16 @@ class LandingPipeline:
         )
         return np.array([-ve / speed * offset, vn / speed * offset, 0.0])
 
+    def _update_standing(self, est: TargetEstimate | None) -> bool:
+        """The estimator's stationary model says the pad stands: from ``standing_probability`` up,
+        until it falls below ``standing_release_probability``."""
+        probabilities = None if est is None else est.model_probabilities
+        p = None if probabilities is None else probabilities.get(MotionModel.STATIONARY)
+        if p is None:
+            return False
+        c = self.mission.controller
+        return p >= (c.standing_release_probability if self.pad_standing else c.standing_probability)
+
     def _hold_d(self, pos: Vec) -> float:
         if self.hold_d_m is None:
             self.hold_d_m = float(pos[2])
@@ -647,12 +659,16 @@ class LandingPipeline:
             cone = self.fsm.guards.cone_m(height)
             aligned = err_h <= cone
             speed = 0.0
+            standing = self.pad_standing
             if fresh and aligned and height > c.commit_height_m:
                 alignment = clamp(2.0 * (1.0 - err_h / cone), 0.0, 1.0)
-                speed = descent_speed_mps(c, height, m.fsm.search_altitude_m) * alignment
+                law_mps = descent_speed_mps(c, height, m.fsm.search_altitude_m)
+                if standing and c.standing_descent_speed_mps is not None:
+                    law_mps = max(law_mps, c.standing_descent_speed_mps)
+                speed = law_mps * alignment
                 # never descend past the commit height without committing
                 speed = min(speed, max(height - c.commit_height_m, 0.0) * 4.0 + 0.05)
-            self.descent_gate = DescentGate(height, err_h, cone, fresh, aligned, speed)
+            self.descent_gate = DescentGate(height, err_h, cone, fresh, aligned, speed, standing)
             if speed > 0.0:
                 self.hold_d_m = float(pos[2])
                 return speed, None

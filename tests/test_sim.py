@@ -39,6 +39,31 @@ def test_thesis_scenarios_land_on_the_pad(name: str) -> None:
     assert (Phase.DISARM, Phase.DONE) in _phases(result)
 
 
+def test_a_robot_braking_at_3mps2_is_landed_in_a_stop() -> None:
+    """hard_stop_and_go_brake_2mps: the descent quickens only once the stationary model says the
+    pad stands (and the recorded gate says so), and the vehicle touches down while it stands."""
+    mission = load_mission(ROOT / "missions/hard_stop_and_go_brake_2mps.yaml")
+    standing: list[tuple[float, float]] = []  # (robot's true speed, chosen down speed) while standing
+    moving_fast: list[float] = []  # down speeds chosen while the pad was not judged standing
+
+    def watch(inputs: TickInputs, out: TickOutput, world: World) -> None:
+        gate = out.record.descent_gate
+        if gate is None or gate.descend_speed_mps <= 0.0:
+            return
+        if gate.pad_standing:
+            standing.append((world.robot.speed_mps, gate.descend_speed_mps))
+        else:
+            moving_fast.append(gate.descend_speed_mps)
+
+    result = run_landing(mission, seed=0, on_tick=watch)
+    assert result.outcome == "landed"
+    assert result.touchdown_rel_speed_mps is not None and result.touchdown_rel_speed_mps[0] <= 0.5
+    assert standing and max(v for _, v in standing) >= 2.5
+    # judged standing only while the robot stands or all but (the verdict lags a start by < 0.5 s)
+    assert np.mean([speed < 0.1 for speed, _ in standing]) > 0.9
+    assert max(moving_fast, default=0.0) <= mission.controller.descent_speed_near_mps + 0.3
+
+
 def test_same_seed_same_flight_bit_for_bit() -> None:
     mission = load_mission(ROOT / "missions/thesis_moving_1mps.yaml")
     a: list[TickOutput] = []

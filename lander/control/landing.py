@@ -35,6 +35,7 @@ class DescentGate:
     fresh_fix: bool
     aligned: bool
     descend_speed_mps: float
+    pad_standing: bool = False  # the stationary model's verdict (controller.standing_*)
 
 
 @dataclass(frozen=True, slots=True)

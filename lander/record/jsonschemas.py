@@ -355,6 +355,7 @@ LANDER: dict[str, Schema] = {
                     "fresh_fix": _bool("a detection fresh enough to descend on"),
                     "aligned": _bool("inside the cone"),
                     "descend_speed_mps": _num("down speed chosen, m/s"),
+                    "pad_standing": _bool("the estimator's stationary model says the pad stands"),
                 },
                 nullable=True,
             ),

@@ -611,6 +611,7 @@ class McapRecorder:
                 "fresh_fix": g.fresh_fix,
                 "aligned": g.aligned,
                 "descend_speed_mps": g.descend_speed_mps,
+                "pad_standing": g.pad_standing,
             }
         self._add("/control/internals", t, t, internals)
         est = rec.estimate
