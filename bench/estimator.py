@@ -1,8 +1,9 @@
 """The target estimator on the robot's true motion: the motion models side by side.
 
 Singer with its acceleration decaying over 1.5 s is the default; the circle missions set 4 s, and
-``hard_circle_3mps`` flies the turning model.  The IMM bank estimates well here and landed less in
-closed loop (docs/results.md).
+``hard_circle_3mps`` flies the turning model and ``hard_stop_and_go_brake_2mps`` a stationary model
+with Singer.  The three-model IMM bank estimates well here and landed less in closed loop
+(docs/results.md).
 
 The same noisy, delayed, partly dropped fixes of each path go to both filters (sim/estimator_eval.py);
 printed are the RMS and p95 horizontal position and velocity errors over seeds, per path type.
@@ -35,6 +36,10 @@ FILTERS = {
     "turning 4 s": EstimatorConfig(models=[MotionModel.TURNING], accel_time_constant_s=4.0),
     "imm cv+ca+singer": EstimatorConfig(
         models=[MotionModel.CONSTANT_VELOCITY, MotionModel.CONSTANT_ACCELERATION, MotionModel.SINGER]
+    ),
+    # hard_stop_and_go_brake_2mps's bank
+    "imm stat+singer": EstimatorConfig(
+        models=[MotionModel.STATIONARY, MotionModel.SINGER], stationary_drift_std_mps=0.05, model_sojourn_s=2.0
     ),
 }
 
