@@ -39,7 +39,9 @@ FILTERS = {
     ),
     # hard_stop_and_go_brake_2mps's bank
     "imm stat+singer": EstimatorConfig(
-        models=[MotionModel.STATIONARY, MotionModel.SINGER], stationary_drift_std_mps=0.05, model_sojourn_s=2.0
+        models=[MotionModel.STATIONARY, MotionModel.SINGER],
+        stationary_drift_std_mps=0.05,
+        model_sojourn_s=2.0,
     ),
 }
 

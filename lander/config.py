@@ -613,8 +613,9 @@ class ControllerConfig(_Model):
     )
     standing_descent_speed_mps: Annotated[float, Field(gt=0.0, le=5.0)] | None = Field(
         None,
-        description="while the pad stands, descend at least this fast (a stop lasts seconds: the "
-        "landing must fit in it), m/s; null: the usual descent law",
+        description="while the pad stands, descend at least this fast, down to the commit height "
+        "(max_descent_speed_mps still caps it; a stop lasts seconds: the landing must fit in it), m/s; "
+        "null: the usual descent law",
     )
     descent_cone_ratio: Annotated[float, Field(gt=0.0, le=5.0)] = Field(
         0.35, description="horizontal error allowed per metre of height for descending"

@@ -45,8 +45,11 @@ def test_a_robot_braking_at_3mps2_is_landed_in_a_stop() -> None:
     mission = load_mission(ROOT / "missions/hard_stop_and_go_brake_2mps.yaml")
     standing: list[tuple[float, float]] = []  # (robot's true speed, chosen down speed) while standing
     moving_fast: list[float] = []  # down speeds chosen while the pad was not judged standing
+    robot_at_touchdown_mps: list[float] = []
 
     def watch(inputs: TickInputs, out: TickOutput, world: World) -> None:
+        if out.transition is not None and out.transition.target is Phase.TOUCHDOWN:
+            robot_at_touchdown_mps.append(world.robot.speed_mps)
         gate = out.record.descent_gate
         if gate is None or gate.descend_speed_mps <= 0.0:
             return
@@ -58,6 +61,8 @@ def test_a_robot_braking_at_3mps2_is_landed_in_a_stop() -> None:
     result = run_landing(mission, seed=0, on_tick=watch)
     assert result.outcome == "landed"
     assert result.touchdown_rel_speed_mps is not None and result.touchdown_rel_speed_mps[0] <= 0.5
+    # contact is confirmed a few ticks after the feet meet the roof: by then it may be starting
+    assert robot_at_touchdown_mps and robot_at_touchdown_mps[0] < 0.5
     assert standing and max(v for _, v in standing) >= 2.5
     # judged standing only while the robot stands or all but (the verdict lags a start by < 0.5 s)
     assert np.mean([speed < 0.1 for speed, _ in standing]) > 0.9
