@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+import lander.app
 from lander.config import MissionConfig, load_mission
 from lander.control.delegate import landing_target
 from lander.frames import Attitude
@@ -228,6 +229,29 @@ def test_a_delegated_landing_over_mavlink_sends_targets_at_the_camera_rate_and_r
     assert max(set_s[:2]) < min(t for t, mode in fake.stats.mode_announced if mode == "TAKEOFF")
     assert min(set_s[2:]) > times[-1]  # after the last target: the landing flew with them
     assert {k: fake.px4.params()[k] for k in params} == {"MPC_XY_TRAJ_P": 0.5, "MPC_JERK_AUTO": 4.0}
+
+
+def test_no_forced_disarm_after_px4s_precision_landing(monkeypatch: pytest.MonkeyPatch) -> None:
+    """PX4 reports LANDING while its precision landing hovers (0.22 m over the ground on SITL,
+    after a timed-out target), and its own land detector disarms it: once delegated to PX4,
+    lander asks for a disarm and never forces one.  A land detector that never agrees leaves the
+    vehicle armed for the autopilot's own landing: a failed run, never a vehicle dropped."""
+    monkeypatch.setattr(lander.app, "_LANDING_WAIT_S", 3.0)
+    mission = _short(_delegate())
+    assert mission.sim is not None
+    autopilot = mission.sim.autopilot.model_copy(update={"land_detect_delay_s": 1e4})
+    fsm = mission.fsm.model_copy(update={"force_disarm_after_s": 1.0, "disarm_timeout_s": 4.0})
+    mission = mission.model_copy(
+        update={"fsm": fsm, "sim": mission.sim.model_copy(update={"autopilot": autopilot})}
+    )
+    summary, flight = asyncio.run(_fly(mission))
+    phases = [t["to"] for t in summary.transitions]
+    assert "delegated" in phases and "disarm" in phases, summary.lines()
+    assert isinstance(flight.sim, BuiltInAutopilot)
+    events = [e.text for e in flight.sim.fake.px4.events]
+    assert "disarm denied: not landed" in events
+    assert "disarmed" not in events  # a forced disarm would have gone through
+    assert summary.outcome == "left_armed", summary.lines()
 
 
 def test_a_parameter_the_autopilot_lacks_stops_delegate_mode_on_the_ground() -> None:

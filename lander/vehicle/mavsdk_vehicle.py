@@ -521,6 +521,11 @@ class MavsdkVehicle:
 
     async def force_disarm(self) -> None:
         assert self._action is not None
+        if self._delegating and not self.profile.force_disarm_when_delegating:
+            # its own land detector disarms it; a refusal means it does not think it has landed
+            log.warning("no forced disarm after this autopilot's precision landing: asking it to disarm")
+            await self.disarm()
+            return
         self._leave_offboard(self.profile.after_stop | self.profile.after_land)
         # MAVSDK's kill is MAV_CMD_COMPONENT_ARM_DISARM with the force flag (21196)
         await self._call(VehicleFailure.COMMAND_FAILED, "forced disarm refused", self._action.kill())

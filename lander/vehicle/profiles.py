@@ -88,6 +88,11 @@ class AutopilotProfile:
     precision_land_params: tuple[tuple[str, float | None], ...] = ()
     # of those, the gain its precision landing flies to the target with (control.delegate.lead_advice)
     target_gain_param: str | None = None
+    # whether a forced disarm may follow its precision landing: ArduPilot's LAND following a moving
+    # target never disarmed by itself; PX4's land detector does, and PX4 reports LANDING while its
+    # precision landing hovers (a timed-out target 0.2 m over the ground, measured on SITL), where
+    # a forced disarm would drop the vehicle
+    force_disarm_when_delegating: bool = True
 
 
 PX4 = AutopilotProfile(
@@ -117,6 +122,7 @@ PX4 = AutopilotProfile(
         ("MPC_XY_TRAJ_P", None),
     ),
     target_gain_param="MPC_XY_TRAJ_P",
+    force_disarm_when_delegating=False,
 )
 
 # MAVSDK reports ArduCopter's GUIDED as offboard, BRAKE and LOITER as OTHER.
