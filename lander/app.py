@@ -461,7 +461,6 @@ class Flight:
                 self._disarm_requested_s = now
                 try:
                     if command is Command.FORCE_DISARM:
-                        log.warning("disarm refused for too long on the pad: forcing the disarm")
                         await vehicle.force_disarm()
                     else:
                         await vehicle.disarm()

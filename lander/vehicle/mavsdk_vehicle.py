@@ -133,6 +133,7 @@ class MavsdkVehicle:
         self._last_message_s: float | None = None
         self._offboard_active = False
         self._delegating = False  # delegate mode: the autopilot's precision landing has it
+        self._force_declined = False  # a forced disarm declined after it (said once)
         self.landing_targets_sent = 0
         self._expected_modes: set[FlightMode] = set()
         self._released = False
@@ -523,9 +524,14 @@ class MavsdkVehicle:
         assert self._action is not None
         if self._delegating and not self.profile.force_disarm_when_delegating:
             # its own land detector disarms it; a refusal means it does not think it has landed
-            log.warning("no forced disarm after this autopilot's precision landing: asking it to disarm")
+            if not self._force_declined:
+                self._force_declined = True
+                log.warning(
+                    "disarm refused on the pad: no forced disarm after this autopilot's precision landing"
+                )
             await self.disarm()
             return
+        log.warning("disarm refused for too long on the pad: forcing the disarm")
         self._leave_offboard(self.profile.after_stop | self.profile.after_land)
         # MAVSDK's kill is MAV_CMD_COMPONENT_ARM_DISARM with the force flag (21196)
         await self._call(VehicleFailure.COMMAND_FAILED, "forced disarm refused", self._action.kill())
