@@ -12,8 +12,9 @@ connection:
 camera:
   source: sim
 estimator:
-  # SIH's EKF2 velocity is 0.1-0.4 m/s off while GPS holds its position: observed from the two and
-  # corrected for (docs/results.md, 2026-12-17); 3 rad/s, as flown there
+  # SIH's EKF2 velocity is off while GPS holds its position: 0.3-0.5 m/s RMS at EKF2's defaults,
+  # 0.13-0.21 since lander.sim.sitl boots it told SIH's IMU (docs/results.md, 2026-12-18);
+  # observed from the two and corrected for; 3 rad/s, as flown there
   autopilot_velocity_error:
     enabled: true
     natural_frequency_rad_s: 3.0

@@ -4,7 +4,8 @@ Where the autopilot lives comes from the environment: ``PX4_SITL`` names a folde
 ``bin/px4`` and ``etc/`` (``../shared/sitl/px4``, or PX4's own ``build/px4_sitl_default``);
 ``ARDUPILOT_SITL`` one with ``bin/arducopter`` (and ``defaults/copter.parm``, else ArduPilot's
 defaults are its own).  Every boot gets an empty working directory and free ports, so flights can
-run beside each other and beside anything else that uses the standard 14540/5760.
+run beside each other and beside anything else that uses the standard 14540/5760.  PX4 boots with
+EKF2 told the noise of SIH's IMU (:data:`SIH_EKF2_PARAMS`).
 
 PX4's module commands (``px4-param``, ``px4-commander``…) are symlinks to ``px4`` in a build; a
 copied tree may hold them as plain files (a read-only copy that flattened the links), so the boot
@@ -29,6 +30,15 @@ from lander.config import merge_dotted
 AutopilotKind = Literal["px4", "ardupilot"]
 _ENV = {"px4": "PX4_SITL", "ardupilot": "ARDUPILOT_SITL"}
 _PX4_READY = "Ready for takeoff"  # PX4's console line once it can arm
+
+# SIH's IMU is noisy by design (sih.cpp: accelerometer 0.5 / 1.7 / 1.4 m/s², gyro 0.14 / 0.07 /
+# 0.03 rad/s on x / y / z), and EKF2's defaults assume a real one (0.35 m/s², 0.015 rad/s).  Told
+# what it is (each at the parameter's maximum, near SIH's noise), EKF2's horizontal velocity error
+# falls from 0.11-0.16 / 0.27-0.43 to 0.03-0.06 / 0.14-0.18 m/s RMS north / east, and its roll
+# bias from +1.4-1.7° to within ±0.6° (ulogs against SIH's truth; docs/results.md, 2026-12-18).
+# Every PX4 boot gets these unless its own params say otherwise: a vehicle's estimator is tuned to
+# its sensors, and these are SIH's.
+SIH_EKF2_PARAMS: dict[str, float] = {"EKF2_ACC_NOISE": 1.0, "EKF2_GYR_NOISE": 0.1}
 
 
 class SitlError(Exception):
@@ -150,7 +160,8 @@ class SitlAutopilot:
                 PX4_GCS_LOCAL_PORT=str(free_port()),
                 PX4_GCS_REMOTE_PORT=str(gcs_remote),
             )
-            env.update({f"PX4_PARAM_{k}": str(v) for k, v in self.params.items()})
+            boot_params = {**SIH_EKF2_PARAMS, **self.params}
+            env.update({f"PX4_PARAM_{k}": str(v) for k, v in boot_params.items()})
             binary = _px4_bin(self.install, self.root / "bin")
             self.instance = self.instance or _free_px4_instance()
             argv = [

@@ -66,8 +66,36 @@ def _landed_on_the_pad(
     assert summary["camera_fallbacks"] == 0, "the camera rendered from the estimate\n" + why
 
 
+def _velocity_error_rms_mps(record: Path, window_s: float = 0.5) -> float:
+    """The autopilot's horizontal velocity less the truth's (differenced over ``window_s``: SIH's
+    position comes in steps of 1e-7 degrees), RMS, airborne above 1 m; from the flight's MCAP."""
+    import numpy as np
+
+    from lander.record.reader import read_log
+
+    log = read_log(record)
+    # the recorder writes a truth sample beside each tick, at the tick's log time
+    tick_at = {m[0]: m[2] for m in log.messages["/tick"]}
+    pairs = [(tick_at[m[0]], m[2]) for m in log.messages["/truth/uav"] if m[0] in tick_at]
+    ticks = [tick for tick, _ in pairs]
+    truth = np.array([[pose["pose"]["position"][k] for k in "xyz"] for _, pose in pairs])
+    time_s = np.array([t["time_s"] for t in ticks])
+    reported = np.array(
+        [t["telemetry"]["velocity_ned_mps"][:2] if t["telemetry"] else [np.nan, np.nan] for t in ticks]
+    )
+    k = max(1, int(round(window_s / 2 / float(np.median(np.diff(time_s))))))
+    true_ne = (truth[2 * k :, :2] - truth[: -2 * k, :2]) / (time_s[2 * k :] - time_s[: -2 * k])[:, None]
+    error = (reported[k:-k] - true_ne)[-truth[k:-k, 2] > 1.0]
+    error = error[np.all(np.isfinite(error), axis=1)]
+    assert len(error) > 100, "too little of the flight airborne to judge the estimator"
+    return float(np.sqrt(np.mean(np.sum(error**2, axis=1))))
+
+
 def test_px4_lands_on_a_stationary_pad(px4: SitlInstall, tmp_path: Path) -> None:
     _landed_on_the_pad(fly(px4, PX4_MISSION, tmp_path, STATIONARY), tmp_path)
+    # The boot tells EKF2 SIH's IMU noise (SIH_EKF2_PARAMS).  Without it EKF2's horizontal velocity
+    # was 0.30-0.48 m/s RMS off the truth (15 delegate flights), with it 0.13-0.21 (80, both modes)
+    assert _velocity_error_rms_mps(tmp_path / "flight.mcap") < 0.26
 
 
 def test_px4_lands_on_a_robot_driving_at_one_metre_per_second(px4: SitlInstall, tmp_path: Path) -> None:
