@@ -183,9 +183,21 @@ class Guards:
         self.fsm = fsm
         self.controller = controller
         self._since: dict[str, float] = {}
+        self._pad_standing = False  # the pad's, not a phase's: kept across phase changes
 
     def reset(self) -> None:
         self._since.clear()
+
+    def pad_standing(self, stationary_probability: float | None) -> bool:
+        """The estimator's stationary model says the pad stands: from ``standing_probability``
+        up, until it falls below ``standing_release_probability``; no such model, never."""
+        c = self.controller
+        if stationary_probability is None:
+            self._pad_standing = False
+        else:
+            band = c.standing_release_probability if self._pad_standing else c.standing_probability
+            self._pad_standing = stationary_probability >= band
+        return self._pad_standing
 
     def _held(self, name: str, condition: bool, now_s: float, dwell_s: float) -> bool:
         """``condition`` has held continuously for ``dwell_s``."""

@@ -116,7 +116,7 @@ class LandingPipeline:
         self.lean_ne: tuple[float, float] | None = None  # the lean now (view features only)
         self.search_target_ne_m: tuple[float, float] | None = None
         self.descent_gate: DescentGate | None = None
-        self.pad_standing = False  # the stationary model's verdict, with hysteresis (_update_standing)
+        self.pad_standing = False  # this tick's verdict of the stationary model (fsm.Guards.pad_standing)
         # delegate mode: the pad's size for the target's angular size, the frame asked for
         self.pad_radius_m = max(
             math.hypot(*mk.center_xy_m) + mk.side_m / math.sqrt(2.0) for mk in mission.pad.markers
@@ -182,7 +182,9 @@ class LandingPipeline:
 
         self.search_target_ne_m = None
         self.descent_gate = None
-        self.pad_standing = self._update_standing(est)
+        probabilities = None if est is None else est.model_probabilities
+        stationary = None if probabilities is None else probabilities.get(MotionModel.STATIONARY)
+        self.pad_standing = self.fsm.guards.pad_standing(stationary)
         setpoint, command, control = self._act(t, dt, tel, pos, nav, vel, est, pos_ok, height, err_h)
         if setpoint is not None and pos_ok:
             # the autopilot flies its setpoint minus its velocity error: ask for that much more
@@ -626,16 +628,6 @@ class LandingPipeline:
             self.fsm.time_in_phase_s(t), est.age_s, cross_std, half_m, period_s, f.search.max_radius_m
         )
         return np.array([-ve / speed * offset, vn / speed * offset, 0.0])
-
-    def _update_standing(self, est: TargetEstimate | None) -> bool:
-        """The estimator's stationary model says the pad stands: from ``standing_probability`` up,
-        until it falls below ``standing_release_probability``."""
-        probabilities = None if est is None else est.model_probabilities
-        p = None if probabilities is None else probabilities.get(MotionModel.STATIONARY)
-        if p is None:
-            return False
-        c = self.mission.controller
-        return p >= (c.standing_release_probability if self.pad_standing else c.standing_probability)
 
     def _hold_d(self, pos: Vec) -> float:
         if self.hold_d_m is None:

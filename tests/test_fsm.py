@@ -203,3 +203,13 @@ def test_a_disarmed_vehicle_is_done_even_if_its_estimate_moved() -> None:
     sm = _machine(Phase.DISARM)
     tr = sm.step(_obs(0.0, armed=False, risen_m=0.5, height_m=None))
     assert tr is not None and tr.target is Phase.DONE
+
+
+def test_the_pad_counts_as_standing_with_hysteresis_kept_across_phases() -> None:
+    m = MissionConfig()
+    guards = Guards(m.fsm, m.controller)  # standing from 0.8, driving again below 0.5
+    verdicts = [guards.pad_standing(p) for p in (0.3, 0.79, 0.85, 0.6)]
+    guards.reset()  # a phase change: the pad stands on
+    verdicts += [guards.pad_standing(p) for p in (0.6, 0.49, 0.7)]
+    assert verdicts == [False, False, True, True, True, False, False]
+    assert guards.pad_standing(0.95) and not guards.pad_standing(None)  # no stationary model: never
