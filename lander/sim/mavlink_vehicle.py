@@ -227,7 +227,7 @@ class FakeVehicle(asyncio.DatagramProtocol):
 
     def _landing_target(self, msg: Any) -> None:
         # as PX4 v1.17's receiver: a position only in MAV_FRAME_LOCAL_NED; angles would go to
-        # landing_target_estimator, which PX4 runs only with LTEST_EN (off by default): dropped
+        # landing_target_estimator, which SIH's airframe does not start: dropped
         self.stats.landing_targets.append((self.px4.time_s, int(msg.frame), int(msg.position_valid)))
         if msg.position_valid and msg.frame == mavlink.MAV_FRAME_LOCAL_NED:
             self.px4.landing_target((float(msg.x), float(msg.y), float(msg.z)))

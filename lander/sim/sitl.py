@@ -240,6 +240,23 @@ class SitlAutopilot:
                 os.killpg(proc.pid, signal.SIGKILL)
             proc.wait(5.0)
 
+    def px4_command(self, module: str, *args: str, timeout_s: float = 20.0) -> str:
+        """One of PX4's module commands on this boot, as its console would run it
+        (``px4_command("landing_target_estimator", "start")``): its output.  SitlError when it
+        fails or this is not a running PX4."""
+        if self.kind != "px4" or not self.alive():
+            raise SitlError(f"{module} {' '.join(args)}: no PX4 running here")
+        # a module command is the px4 binary under the module's name, talking to this instance
+        argv = [str(self.root / "bin" / f"px4-{module}"), "--instance", str(self.instance), *args]
+        try:
+            done = subprocess.run(argv, capture_output=True, text=True, timeout=timeout_s)
+        except (OSError, subprocess.TimeoutExpired) as exc:
+            raise SitlError(f"{module} {' '.join(args)}: {exc}") from exc
+        output = (done.stdout + done.stderr).strip()
+        if done.returncode != 0:
+            raise SitlError(f"{module} {' '.join(args)} failed ({done.returncode}): {output}")
+        return output
+
     def kill(self) -> None:
         """SIGKILL, as a crash would: no goodbye on the link."""
         if self._proc is not None and self._proc.poll() is None:

@@ -106,7 +106,8 @@ PX4 = AutopilotProfile(
     after_land=frozenset({FlightMode.LAND, FlightMode.HOLD}),
     after_hold=frozenset({FlightMode.HOLD}),
     # v1.17's MAVLink receiver takes a LANDING_TARGET position only in MAV_FRAME_LOCAL_NED (as the
-    # target pose, no estimator); angles go to landing_target_estimator, which runs only with LTEST_EN
+    # target pose, no estimator); angles go to landing_target_estimator, which it runs only when
+    # started (`landing_target_estimator start`; SIH's airframe does not): docs/delegate.md
     target_frame=TargetFrame.LOCAL_NED,
     after_precision_land=frozenset({FlightMode.OTHER, FlightMode.LAND}),  # AUTO_PRECLAND: MAVSDK's UNKNOWN
     precision_land_params=(

@@ -202,3 +202,23 @@ def test_px4_precision_landing_takes_lander_targets_and_lands(px4: SitlInstall, 
     # bounds a gross fault (targets ignored, a frame or a sign wrong: metres off), not the
     # precision, which the head-to-head measures
     assert float(summary["touchdown_error_m"]) <= 0.5, why
+
+
+def test_px4_irlock_path_lands_on_angles_once_its_estimator_runs(px4: SitlInstall, tmp_path: Path) -> None:
+    """`frame: angles` reaches PX4's precision landing through `landing_target_estimator`, which
+    the build has and SIH's airframe does not start; started after boot, the angles are taken."""
+    started: list[str] = []
+
+    def start_estimator(autopilot: SitlAutopilot, _log: Path) -> None:
+        started.append(autopilot.px4_command("landing_target_estimator", "start"))
+
+    angles = {**DELEGATE, "controller.delegate.frame": "angles"}
+    summary = fly(px4, PX4_MISSION, tmp_path, angles, during=start_estimator)
+    why = _delegated(summary, tmp_path)
+    assert started, "the estimator was not started\n" + why
+    log = (tmp_path / "sitl" / "autopilot.log").read_text(errors="replace")
+    assert "[landing_target_estimator] Init" in log, why  # it took the angles
+    assert "Precland: switching to descend" in log and "search altitude" not in log, why
+    # no lead or trim rides on the angles: 0.13-0.31 m off over 3 flights (docs/delegate.md); this
+    # bounds a convention wrong (axes swapped or a sign: metres off), not the precision
+    assert float(summary["touchdown_error_m"]) <= 0.5, why
