@@ -997,13 +997,15 @@ class SimTelemetryConfig(_Model):
     attitude_noise_deg: NonNegFloat = Field(0.2, description="white noise on reported attitude, degrees")
     # The estimator's velocity error, which the autopilot's velocity loop tracks against (so the
     # vehicle truly flies setpoint - bias), and the share of it the position estimate takes up until
-    # GNSS pulls it back.  Measured on PX4 v1.17 SITL (SIH): 0.11-0.31 m/s std, ~2 s correlation;
-    # fitted over 12 flights' ulogs against the truth, d(position error)/dt = 0.41 x velocity error
-    # - position error / 1.8 s; ArduPilot SITL: 0.05 m/s, 0.02 m (docs/results.md).
+    # GNSS pulls it back.  Fitted on PX4 v1.17 SITL (SIH, EKF2 told SIH's IMU as lander.sim.sitl
+    # boots it), 48 flights' ulogs against the truth: 0.054 m/s std north, 0.154 east (SIH's noisiest
+    # accelerometer axis), 0.117 per axis; correlated over 1.2-1.3 s; d(position error)/dt =
+    # 0.35-0.49 x velocity error - position error / 1.3-1.6 s.  At EKF2's defaults it had been
+    # 0.2 m/s, 2 s, 0.41, 1.8 s (tests/sim_models.py: UNTUNED_EKF).  ArduPilot SITL: 0.05 m/s, 0.02 m.
     velocity_bias_std_mps: NonNegFloat = Field(
-        0.2, description="std of the estimator's horizontal velocity error (Gauss-Markov), m/s"
+        0.12, description="std of the estimator's horizontal velocity error (Gauss-Markov), m/s"
     )
-    velocity_bias_time_constant_s: PositiveFloat = Field(2.0, description="its correlation time, s")
+    velocity_bias_time_constant_s: PositiveFloat = Field(1.25, description="its correlation time, s")
     velocity_bias_in_position: Annotated[
         float,
         Field(
@@ -1012,9 +1014,9 @@ class SimTelemetryConfig(_Model):
             description="the share of the velocity error the position estimate integrates (the rest "
             "GNSS holds off), 0..1",
         ),
-    ] = 0.41
+    ] = 0.42
     position_correction_time_constant_s: PositiveFloat = Field(
-        1.8, description="what the position estimate took up is pulled back this fast, s"
+        1.45, description="what the position estimate took up is pulled back this fast, s"
     )
     # The GNSS receiver's own velocity (GPS_RAW_INT): on PX4 v1.17 SIH 8 Hz, 0.064-0.074 m/s
     # white against the truth, no lag (docs/results.md)

@@ -28,6 +28,7 @@ from lander.sim.lockstep import run_landing
 from lander.summary import FlightSummary
 from lander.telemetry import TargetFrame
 from lander.wiring import build_flight
+from tests.sim_models import with_untuned_ekf
 
 MISSIONS = Path(__file__).resolve().parents[1] / "missions"
 
@@ -139,7 +140,8 @@ def test_a_delegated_landing_that_climbs_off_the_roof_is_never_disarmed_in_the_a
     """What PX4 SITL did (docs/results.md): its precision landing touched the roof, the targets had
     stopped, and after PLD_BTOUT it climbed to search.  lander, waiting on the roof to disarm,
     must give the vehicle back to the autopilot's landing, never force a disarm in the air."""
-    mission = _delegate(camera_freeze_at_s=13.0, camera_freeze_for_s=120.0)  # no target after 13 s
+    # no target after 13 s, as the vehicle rests on the roof (under the untuned EKF's error, seed 1)
+    mission = with_untuned_ekf(_delegate(camera_freeze_at_s=13.0, camera_freeze_for_s=120.0))
     assert mission.sim is not None
     autopilot = mission.sim.autopilot.model_copy(update={"precland_target_timeout_s": 8.0})
     mission = mission.model_copy(update={"sim": mission.sim.model_copy(update={"autopilot": autopilot})})
@@ -323,8 +325,8 @@ def test_a_pilot_taking_over_a_delegated_landing_over_mavlink_ends_every_message
 def test_the_target_leads_an_autopilot_whose_velocity_estimate_is_off() -> None:
     """The autopilot's approach settles its velocity error ÷ its gain beside the target (the
     stand-in's, as PX4's MPC_XY_TRAJ_P: 0.5/s); observed and led by that, the delegated descent
-    stays over the pad."""
-    plain = _delegate(approach_gain_per_s=None, velocity_bias_ned_mps=(0.08, 0.0))
+    stays over the pad.  (The simulated EKF's wandering error as SIH's untuned EKF2's.)"""
+    plain = with_untuned_ekf(_delegate(approach_gain_per_s=None, velocity_bias_ned_mps=(0.08, 0.0)))
     observer = plain.estimator.autopilot_velocity_error.model_copy(update={"enabled": True})
     delegate = plain.controller.delegate.model_copy(update={"lead_s": 2.0})
     led = plain.model_copy(

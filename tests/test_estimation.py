@@ -13,6 +13,7 @@ from lander.config import EstimatorConfig, MotionModel, SimUgvConfig, UgvPath
 from lander.estimation.models import coast_turning
 from lander.estimation.target import TargetFilter
 from lander.sim.estimator_eval import track_errors
+from tests.sim_models import with_untuned_ekf
 
 CV = str(MotionModel.CONSTANT_VELOCITY)
 CA = str(MotionModel.CONSTANT_ACCELERATION)
@@ -313,7 +314,11 @@ def test_in_closed_loop_the_observer_follows_the_simulated_autopilots_velocity_e
     from lander.config import load_mission
     from lander.sim.lockstep import run_landing
 
-    mission = load_mission(Path(__file__).resolve().parents[1] / "missions/hard_circle_2mps.yaml")
+    # against an error the size of SIH's untuned EKF2's, where reading it pays; the tuned one
+    # (0.12 m/s per axis) is near the floor the 0.02 m position noise leaves the observer
+    mission = with_untuned_ekf(
+        load_mission(Path(__file__).resolve().parents[1] / "missions/hard_circle_2mps.yaml")
+    )
     assert mission.estimator.autopilot_velocity_error.enabled
     misses, truths, added = [], [], []
 
