@@ -16,6 +16,7 @@ _OUTCOME_WORDS = {
     "landed": "LANDED",
     "missed": "NOT LANDED: touched down off the pad",
     "crashed": "NOT LANDED: touched down too fast",
+    "touch_and_go": "NOT LANDED: touched down, then flew off again",
     "aborted": "NOT LANDED: aborted",
     "left_armed": "NOT LANDED: aborted, and the vehicle is still armed",
     "released": "NOT LANDED: a pilot took over",
@@ -27,7 +28,7 @@ _OUTCOME_WORDS = {
 }
 
 # outcomes whose touchdown was lander's own, on the pad or near it (else the autopilot's, anywhere)
-ON_THE_PAD = ("landed", "missed", "crashed")
+ON_THE_PAD = ("landed", "missed", "crashed", "touch_and_go")
 
 # what lander handed the vehicle to, by outcome, when it was not landed by lander
 _AFTERWARDS = {
@@ -43,7 +44,7 @@ def retries_words(retries: int) -> str:
 @dataclass
 class FlightSummary:
     mission: str
-    outcome: str  # landed | missed | crashed | aborted | released | link_lost | vehicle_error | ...
+    outcome: str  # landed | missed | crashed | touch_and_go | aborted | released | link_lost | ...
     exit_code: int
     message: str = ""
     time_to_land_s: float | None = None  # first accepted detection to first contact (truth when known)

@@ -1,7 +1,8 @@
-"""The virtual robot around an external autopilot: first contact judged from sampled truth."""
+"""The virtual robot around an external autopilot: contacts judged from sampled truth."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -31,10 +32,12 @@ def _mission() -> MissionConfig:
     return base.model_copy(update={"sim": base.sim.model_copy(update={"ugv": ugv})})
 
 
-def test_contact_between_truth_samples_is_judged_by_the_approach_not_the_stop() -> None:
-    """PX4 SIH stops the vehicle on its ground, which knows no robot: the first truth sample at the
-    surface can already be at rest while the virtual robot drives on under it."""
-    mission = _mission()
+Sample = Callable[[float, tuple[float, float, float]], None]
+
+
+def _world(mission: MissionConfig) -> tuple[ExternalWorld, Sample]:
+    """The world, and a function that hands it the next truth sample (30 Hz) just off the pad's
+    centre, at a down position and velocity, armed after the first sample (at rest on the ground)."""
     clock = _Clock()
     truth: list[VehicleTruth] = []
     armed = [False]
@@ -53,9 +56,17 @@ def test_contact_between_truth_samples_is_judged_by_the_approach_not_the_stop() 
         pad = world._robot.pad_center_ned_m() + np.array([*world._robot.velocity_ne_mps(), 0.0]) * period_s
         truth.append(VehicleTruth(clock.t_s, (float(pad[0]) + 0.03, float(pad[1]), d_m), velocity, np.eye(3)))
         world.camera_view()
+        armed[0] = True
 
+    return world, sample
+
+
+def test_contact_between_truth_samples_is_judged_by_the_approach_not_the_stop() -> None:
+    """PX4 SIH stops the vehicle on its ground, which knows no robot: the first truth sample at the
+    surface can already be at rest while the virtual robot drives on under it."""
+    mission = _mission()
+    world, sample = _world(mission)
     sample(0.0, (0.0, 0.0, 0.0))  # disarmed at rest: where the ground is
-    armed[0] = True
     for _ in range(20):
         sample(-3.0, (1.0, 0.0, 0.0))  # riding along, 3 m up
     # the commit: 1.2 m/s down; the last sample above the surface is 4 cm up...
@@ -69,3 +80,23 @@ def test_contact_between_truth_samples_is_judged_by_the_approach_not_the_stop() 
     assert td.horizontal_speed_mps < 0.2  # relative to the robot it rode along with
     assert td.error_m < 0.05
     assert mission.sim is not None and touchdown_outcome(mission.sim, td) == "landed"
+
+
+def test_a_contact_climbed_away_from_is_a_touch_and_go_and_the_next_contact_counts() -> None:
+    """An autopilot's retry or a climb while lost lifts the vehicle off the pad it touched: that
+    contact was no landing (the flight ends in the air: touch_and_go), and a later one is judged."""
+    mission = _mission()
+    assert mission.sim is not None
+    world, sample = _world(mission)
+    sample(0.0, (0.0, 0.0, 0.0))
+    for _ in range(20):
+        sample(-3.0, (1.0, 0.0, 0.0))
+    sample(0.0, (1.0, 0.0, 0.5))  # a gentle contact, on the pad
+    assert world.contacts.outcome(mission.sim) == "landed"
+    sample(-0.2, (1.0, 0.0, -0.5))  # a hop, less than a lift-off
+    assert world.contacts.outcome(mission.sim) == "landed"
+    sample(-1.0, (1.0, 0.0, -0.5))  # climbing away
+    assert world.touchdown is None and world.contacts.lift_offs == 1
+    assert world.contacts.outcome(mission.sim) == "touch_and_go"
+    sample(0.0, (1.0, 0.0, 2.0))  # down again, too fast this time
+    assert world.touchdown is not None and world.contacts.outcome(mission.sim) == "crashed"

@@ -348,3 +348,32 @@ def test_a_non_finite_pad_velocity_never_turns_the_yaw_into_nan() -> None:
         velocity_std_at_fix_mps=0.1,
     )
     assert 0.0 < pipeline._yaw(0.05, None, good) < 30.0  # type: ignore[arg-type]  # turning, rate-limited
+
+
+def test_lockstep_judge_counts_the_contact_the_vehicle_stays_on() -> None:
+    """A contact climbed away from (lander's climb while lost, an autopilot's retry) is no landing:
+    the flight that ends in the air after it is a touch_and_go; a later contact is the one judged."""
+    mission = load_mission(ROOT / "missions/sim-stationary.yaml")
+    assert mission.sim is not None
+    calm = {
+        "wind": mission.sim.wind.model_copy(update={"gust_mps": 0.0, "mean_ned_mps": (0.0, 0.0, 0.0)}),
+        "telemetry": mission.sim.telemetry.model_copy(update={"velocity_bias_std_mps": 0.0}),
+    }
+    sim = mission.sim.model_copy(update=calm)
+    world = World(mission, sim, seed=0)
+    pad = world.robot.pad_center_ned_m()
+    world.quad.state.position_ned_m = np.array([pad[0], pad[1], pad[2] - 1.0])
+    world.quad.state.on_ground = False
+    dt = 1.0 / sim.physics_rate_hz
+
+    def fly(velocity_ned_mps: tuple[float, float, float], seconds: float) -> None:
+        for _ in range(int(seconds / dt)):
+            world.step(dt, np.array(velocity_ned_mps), 0.0)
+
+    fly((0.0, 0.0, 0.5), 4.0)  # down onto the pad, gently
+    assert world.touchdown is not None and world.contacts.outcome(sim) == "landed"
+    fly((0.0, 0.0, -1.0), 2.0)  # and off it again
+    assert world.touchdown is None and world.contacts.lift_offs == 1
+    assert world.contacts.outcome(sim) == "touch_and_go"
+    fly((0.0, 0.0, 0.5), 6.0)  # down again
+    assert world.contacts.outcome(sim) == "landed" and world.contacts.lift_offs == 1

@@ -115,6 +115,17 @@ def test_a_campaign_run_line_says_why_it_did_not_land() -> None:
     )
 
 
+def test_a_touch_and_go_reads_as_not_landed_wherever_it_is_printed() -> None:
+    """The judge's touch_and_go (a contact the vehicle then flew off from) is no landing."""
+    s = FlightSummary(
+        mission="m", outcome="touch_and_go", exit_code=1, touchdown_error_m=0.04,
+        touchdown_rel_speed_mps=(0.2, 1.1),
+    )  # fmt: skip
+    assert s.lines()[0].startswith("m: NOT LANDED: touched down, then flew off again")
+    record = {"outcome": "touch_and_go", "retries": 1, "touchdown_error_m": 0.04}
+    assert run_line(record).startswith("touch_and_go — touched down, then flew off again")
+
+
 def test_lander_sim_says_why_each_run_that_did_not_land_ended(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -25,6 +25,7 @@ _OUTCOME_COLOURS = {
     "landed": "#2a9d8f",
     "missed": "#e9c46a",
     "crashed": "#e76f51",
+    "touch_and_go": "#f4a261",
     "aborted": "#8d99ae",
     "timeout": "#6d597a",
     "error": "#222222",

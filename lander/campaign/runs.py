@@ -180,6 +180,8 @@ def why_not_landed(record: dict[str, Any]) -> str:
         return "touched down off the pad"
     if outcome == "crashed":
         return "touched down too fast"
+    if outcome == "touch_and_go":
+        return "touched down, then flew off again"
     last = record.get("last_transition") or {}
     if last:
         return f"{last.get('reason')} (in {last.get('from')})"

@@ -7,8 +7,8 @@ the body centre a leg height above that ground.  When truth is older than ``_TRU
 camera falls back to the autopilot's estimate (which can be half a metre off, as no real camera
 would see): each fall-back is logged with its length and counted in the summary.
 
-The first contact of the feet with the ground is judged here, from the truth, by the same rule as
-in the lockstep simulator (:mod:`lander.sim.judge`).
+Each contact of the feet with the roof or the ground, and each climb away from one, is judged here
+from the truth, by the same rule as in the lockstep simulator (:mod:`lander.sim.judge`).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from lander.clock import Clock
 from lander.config import MissionConfig
 from lander.frames import rot_from_rpy
 from lander.sim.camera import CameraView
-from lander.sim.judge import Touchdown, contact
+from lander.sim.judge import Contacts, Touchdown, contact
 from lander.sim.robot import GroundRobot
 from lander.telemetry import Telemetry
 from lander.vehicle.base import VehicleTruth
@@ -66,11 +66,16 @@ class ExternalWorld:
         self.use = TruthUse()
         self._fallback_since_s: float | None = None
         self._airborne = False
-        self.touchdown: Touchdown | None = None
+        self.contacts = Contacts()
         self.touchdown_clock_s: float | None = None  # when, on the app's clock
         self.last_view: CameraView | None = None  # the latest view rendered from truth (recorded)
         self._ground_shift_d_m: float | None = None
         self._previous_velocity: np.ndarray | None = None  # of the last truth sample judged
+
+    @property
+    def touchdown(self) -> Touchdown | None:
+        """The contact the vehicle is on (None: never touched, or flying again since)."""
+        return self.contacts.touchdown
 
     def time_s(self) -> float:
         return self._clock.now_s() - self._t0_s
@@ -98,20 +103,28 @@ class ExternalWorld:
         if feet_d < surface_d - _AIRBORNE_M:
             self._airborne = True
         previous, self._previous_velocity = self._previous_velocity, velocity_ned_mps.copy()
-        if self._airborne and self.touchdown is None and feet_d >= surface_d - _CONTACT_TOLERANCE_M:
+        if not self._airborne:
+            return
+        if feet_d < surface_d - _CONTACT_TOLERANCE_M:
+            if self.contacts.clearance(surface_d - feet_d):
+                self.touchdown_clock_s = None
+                log.warning("lifted off again after contact (truth): that contact was no landing")
+            return
+        if self.contacts.touchdown is None:
             # Truth is sampled (30-60 Hz): at 1.2 m/s the last sample above the surface can be 4 cm
             # up and the first one below it already stopped by the simulator's ground, which knows
             # no robot under it.  Then the velocity it met the surface with is the one before.
             if previous is not None and velocity_ned_mps[2] < 0.5 * previous[2]:
                 velocity_ned_mps = previous
-            self.touchdown = contact(self._robot.time_s, self._robot, position_ned_m, velocity_ned_mps)
+            td = contact(self._robot.time_s, self._robot, position_ned_m, velocity_ned_mps)
+            self.contacts.touched(td)
             self.touchdown_clock_s = self._clock.now_s()
             log.info(
-                "first contact (truth)",
-                error_m=round(self.touchdown.error_m, 3),
-                on_roof=self.touchdown.on_roof,
-                vertical_speed_mps=round(self.touchdown.vertical_speed_mps, 2),
-                horizontal_speed_mps=round(self.touchdown.horizontal_speed_mps, 2),
+                "contact (truth)",
+                error_m=round(td.error_m, 3),
+                on_roof=td.on_roof,
+                vertical_speed_mps=round(td.vertical_speed_mps, 2),
+                horizontal_speed_mps=round(td.horizontal_speed_mps, 2),
             )
 
     def _fell_back(self, now_s: float, falling_back: bool) -> None:

@@ -24,7 +24,7 @@ from lander.clock import Clock
 from lander.config import MissionConfig
 from lander.sim.camera import CameraView
 from lander.sim.external import ExternalWorld, TruthUse
-from lander.sim.judge import Touchdown, touchdown_outcome
+from lander.sim.judge import Contacts, Touchdown
 from lander.sim.sitl import free_port
 from lander.vehicle.base import Vehicle
 
@@ -57,7 +57,7 @@ class SimHarness(Protocol):
         ...
 
     def touchdown(self) -> Touchdown | None:
-        """The first contact, judged from truth."""
+        """The contact the vehicle is on, judged from truth (None: none, or it flew off again)."""
         ...
 
     def touchdown_clock_s(self) -> float | None:
@@ -73,10 +73,10 @@ class SimHarness(Protocol):
     def close(self) -> None: ...
 
 
-def _judge(mission: MissionConfig, default: str, td: Touchdown | None) -> str:
+def _judge(mission: MissionConfig, default: str, contacts: Contacts) -> str:
     if default != "landed" or mission.sim is None:
         return default
-    return "timeout" if td is None else touchdown_outcome(mission.sim, td)
+    return contacts.outcome(mission.sim) or "timeout"
 
 
 class BuiltInAutopilot:
@@ -122,7 +122,7 @@ class BuiltInAutopilot:
         return None
 
     def judged(self, default: str) -> str:
-        return _judge(self.mission, default, self.touchdown())
+        return _judge(self.mission, default, self.fake.px4.world.contacts)
 
     def camera_use(self) -> TruthUse | None:
         return None
@@ -173,7 +173,7 @@ class VirtualRobot:
             if default == "landed":
                 log.warning("no simulator truth: the landing is not judged, only reported by the pipeline")
             return default
-        return _judge(self.mission, default, self.world.touchdown)
+        return _judge(self.mission, default, self.world.contacts)
 
     def camera_use(self) -> TruthUse | None:
         return None if self.world is None else self.world.use

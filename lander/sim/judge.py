@@ -1,9 +1,12 @@
 """How a landing is judged, the same everywhere: by the truth at first contact, never by the pipeline.
 
 The lockstep simulator, the built-in fake autopilot and a real autopilot's SITL (with lander's
-virtual robot) all call :func:`contact` when the feet first reach a surface and
-:func:`touchdown_outcome` on what it recorded: on the roof within ``sim.landed_radius_m`` of the pad
-centre, slower than the speed limits.  An autopilot's land detector decides only when to disarm.
+virtual robot) all call :func:`contact` when the feet reach a surface, keep what it returns in
+:class:`Contacts`, and judge it by :func:`touchdown_outcome`: on the roof within
+``sim.landed_radius_m`` of the pad centre, slower than the speed limits.  A contact the vehicle then
+climbs away from (a bounce, a climb while lost, an autopilot's retry) is no landing: the contact
+that counts is the last one, and a flight that ends in the air after one is a ``touch_and_go``.
+An autopilot's land detector decides only when to disarm.
 """
 
 from __future__ import annotations
@@ -42,6 +45,43 @@ def contact(time_s: float, robot: GroundRobot, position_ned_m: Vec, velocity_ned
         horizontal_speed_mps=float(math.hypot(*rel_h)),
         vertical_speed_mps=float(velocity_ned_mps[2]),
     )
+
+
+# feet this far above the surface they touched (or above the ground, off the roof): flying again
+LIFT_OFF_M = 0.3
+
+
+class Contacts:
+    """A flight's contacts as the judge counts them: the one the vehicle stays on, and the one it
+    last climbed away from."""
+
+    def __init__(self) -> None:
+        self.touchdown: Touchdown | None = None  # the latest contact, the vehicle still on it
+        self.left: Touchdown | None = None  # the contact it lifted off from, while flying again
+        self.lift_offs = 0
+
+    def touched(self, td: Touchdown) -> bool:
+        """A contact at ``td`` (any sample on a surface): True when it is a new one."""
+        if self.touchdown is not None:
+            return False
+        self.touchdown, self.left = td, None
+        return True
+
+    def clearance(self, above_surface_m: float) -> bool:
+        """The feet are this high above what is under them: True when that is a lift-off."""
+        if self.touchdown is None or above_surface_m <= LIFT_OFF_M:
+            return False
+        self.left, self.touchdown = self.touchdown, None
+        self.lift_offs += 1
+        return True
+
+    def outcome(self, sim: SimConfig) -> str | None:
+        """landed, crashed, missed, touch_and_go (a crash stays one), or None: never touched."""
+        if self.touchdown is not None:
+            return touchdown_outcome(sim, self.touchdown)
+        if self.left is None:
+            return None
+        return "crashed" if touchdown_outcome(sim, self.left) == "crashed" else "touch_and_go"
 
 
 def touchdown_outcome(sim: SimConfig, td: Touchdown) -> str:

@@ -23,7 +23,6 @@ from lander.pipeline import LandingPipeline, TickInputs, TickOutput
 from lander.record.base import Recorder, TickTimings
 from lander.sim.autopilot import FakePx4, Px4Mode
 from lander.sim.camera import as_delivered
-from lander.sim.judge import touchdown_outcome
 from lander.sim.world import World
 from lander.telemetry import Command
 
@@ -203,19 +202,21 @@ def _judge(
     detections: int,
     ticks: int,
 ) -> RunResult:
-    sim = world.sim
-    td = world.touchdown
+    contacts = world.contacts
+    td = contacts.touchdown or contacts.left
     first = pipeline.first_detection_s
     outcome = "timeout"
     time_to_land = err = speeds = None
-    if aborted or released:
-        outcome = "aborted"
-    elif td is not None:
+    judged = contacts.outcome(world.sim)
+    if judged is not None and (contacts.left is not None or not (aborted or released)):
+        assert td is not None
         speeds = (td.horizontal_speed_mps, td.vertical_speed_mps)
         err = td.error_m
-        outcome = touchdown_outcome(sim, td)
-        if first is not None:
+        outcome = judged
+        if first is not None and contacts.touchdown is not None:
             time_to_land = td.time_s - first
+    elif aborted or released:
+        outcome = "aborted"
     return RunResult(
         seed=seed,
         outcome=outcome,

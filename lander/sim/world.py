@@ -17,7 +17,7 @@ from lander.config import MissionConfig, SimConfig
 from lander.frames import Attitude
 from lander.sim.camera import CameraView, PadRenderer
 from lander.sim.faults import FaultSchedule
-from lander.sim.judge import Touchdown, contact
+from lander.sim.judge import Contacts, Touchdown, contact
 from lander.sim.quadrotor import Quadrotor, QuadState
 from lander.sim.robot import GroundRobot
 from lander.telemetry import FlightMode, LandedState, Telemetry
@@ -54,7 +54,7 @@ class World:
         self.position_reset = np.zeros(3)  # a jump of the estimate (a scheduled fault)
         self.battery = 1.0
         self.flight_mode = FlightMode.OFFBOARD
-        self.touchdown: Touchdown | None = None
+        self.contacts = Contacts()
         self.time_s = 0.0
         self.on_ground_since_s: float | None = 0.0 if on_ground else None
 
@@ -100,8 +100,8 @@ class World:
         if q.on_ground:
             surface_d, on_roof = self._surface_d_m(q.position_ned_m)
             if q.armed and velocity_sp[2] < -0.2:
-                # lift-off: a takeoff, or an autopilot that climbs away after touching down (PX4's
-                # precision landing searching for a lost target); the judge keeps the first contact
+                # lift-off: a takeoff, or a climb away after touching down (PX4's precision landing
+                # searching for a lost target, lander lost low): the judge's Contacts see it leave
                 q.on_ground = False
                 self.quad.reset_integrators()
             else:
@@ -119,22 +119,29 @@ class World:
         feet_d = q.position_ned_m[2] + self.sim.uav.leg_height_m
         if feet_d >= surface_d and q.velocity_ned_mps[2] >= 0.0:
             self._contact(surface_d, on_roof)
+        else:
+            self.contacts.clearance(float(surface_d - feet_d))
         self.time_s += dt_s
 
     def _contact(self, surface_d: float, on_roof: bool) -> None:
         q = self.quad.state
-        if self.touchdown is None:
-            self.touchdown = contact(self.time_s, self.robot, q.position_ned_m, q.velocity_ned_mps)
+        if self.contacts.touchdown is None:
+            self.contacts.touched(contact(self.time_s, self.robot, q.position_ned_m, q.velocity_ned_mps))
         q.position_ned_m[2] = surface_d - self.sim.uav.leg_height_m
         q.on_ground = True
         q.accel_ned_mps2 = np.zeros(3)
         if self.on_ground_since_s is None:
             self.on_ground_since_s = self.time_s
 
+    @property
+    def touchdown(self) -> Touchdown | None:
+        """The contact the vehicle is on (None: never touched, or flying again since)."""
+        return self.contacts.touchdown
+
     def _resting_after_landing_s(self) -> float | None:
         """How long the vehicle has rested since it landed (None: flying, or not yet taken off)."""
         since = self.on_ground_since_s
-        if self.touchdown is None or not self.quad.state.on_ground or since is None:
+        if self.contacts.touchdown is None or not self.quad.state.on_ground or since is None:
             return None
         return self.time_s - since
 
