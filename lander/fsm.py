@@ -167,6 +167,7 @@ class Observations:
     error_now_m: float | None = None  # horizontal pad - vehicle, now
     predicted_miss_m: float | None = None  # at touchdown, on the final-descent profile
     touchdown_speed_mps: float | None = None  # horizontal, relative to the pad, at touchdown
+    sink_speed_mps: float | None = None  # the vehicle's vertical speed, down positive (its estimate)
     climb_remaining_m: float | None = None  # to the climb's target (reacquire, go-around)
     risen_m: float | None = None  # on the roof: climbed since touching down (None: not there)
 
@@ -214,6 +215,15 @@ class Guards:
         above = max(height_m - c.commit_height_m, 0.0)
         return max(c.descent_cone_min_m, c.commit_radius_m + c.descent_cone_ratio * above)
 
+    def roof_unavoidable(self, obs: Observations) -> bool:
+        """Sinking too fast to stop before the feet meet the roof, braking at the final descent's
+        deceleration: climbing now would only turn the contact into a touch-and-go."""
+        c = self.controller
+        if obs.height_m is None or obs.sink_speed_mps is None or obs.sink_speed_mps <= 0.0:
+            return False
+        stopping_m = obs.sink_speed_mps**2 / (2.0 * c.final_deceleration_mps2)
+        return stopping_m >= obs.height_m - c.landing_gear_height_m
+
     def fix_fresh(self, fix_age_s: float | None) -> bool:
         """Descend only on a detection this recent."""
         return fix_age_s is not None and fix_age_s <= self.fsm.fresh_fix_max_age_s
@@ -255,7 +265,7 @@ class Guards:
         fresh = self.fix_fresh(obs.fix_age_s)
         lost = obs.fix_age_s is None or obs.fix_age_s > g.lost_after_s
         prediction_valid = obs.prediction_age_s is not None and obs.prediction_age_s <= f.lost_timeout_s
-        commit_ok = miss_predicted = aligned = misaligned = False
+        commit_ok = miss_predicted = aligned = misaligned = forced = False
         if obs.height_m is not None and obs.lead_error_m is not None:
             cone = self.cone_m(obs.height_m)
             aligned = self._held("aligned", fresh and obs.lead_error_m <= cone, now, g.aligned_dwell_s)
@@ -263,16 +273,18 @@ class Guards:
                 "misaligned", obs.lead_error_m > g.misaligned_cone_ratio * cone, now, g.misaligned_dwell_s
             )
             low = phase is Phase.DESCEND and obs.height_m <= c.commit_height_m
-            can_commit = (
-                low
-                and fresh
-                and obs.error_now_m is not None
-                and obs.error_now_m <= c.commit_radius_m
-                and obs.predicted_miss_m is not None
+            on_the_pad = (
+                obs.predicted_miss_m is not None
                 and obs.predicted_miss_m <= c.pad_radius_m
                 and obs.touchdown_speed_mps is not None
                 and obs.touchdown_speed_mps <= c.max_touchdown_speed_mps
             )
+            centred = obs.error_now_m is not None and obs.error_now_m <= c.commit_radius_m
+            # the thesis's gate asks to be centred now; when the roof cannot be avoided any more
+            # (a standing pad's quick descent, arriving faster than it can stop), the predicted
+            # touchdown on the pad is enough: a climb would touch it anyway, and then lift off
+            forced = low and fresh and on_the_pad and not centred and self.roof_unavoidable(obs)
+            can_commit = low and fresh and on_the_pad and (centred or forced)
             commit_ok = self._held("commit", can_commit, now, g.commit_dwell_s)
             miss_predicted = self._held("miss", low and not can_commit, now, g.go_around_after_s)
         out_of_retries = retries >= f.max_retries
@@ -280,7 +292,9 @@ class Guards:
             (phase is Phase.LOST and not prediction_valid) or (phase is Phase.DESCEND and miss_predicted)
         ):
             out.append((Event.RETRIES_EXHAUSTED, "no retries left"))
-        if commit_ok:
+        if commit_ok and forced:
+            out.append((Event.COMMIT_OK, "too fast to stop above the roof: predicted touchdown on the pad"))
+        elif commit_ok:
             out.append((Event.COMMIT_OK, "aligned below the commit height, predicted touchdown on the pad"))
         if miss_predicted:
             out.append((Event.MISS_PREDICTED, "below the commit height but would miss the pad"))

@@ -337,6 +337,7 @@ class LandingPipeline:
             error_now_m=err_now,
             predicted_miss_m=miss,
             touchdown_speed_mps=td_speed,
+            sink_speed_mps=float(vel[2]),
             climb_remaining_m=climb_remaining,
             risen_m=self._risen_m(pos),
         )

@@ -169,6 +169,47 @@ def test_go_around_after_its_dwell_low_and_unable_to_commit() -> None:
     assert math.isclose(sm.retries, 1)
 
 
+@pytest.mark.parametrize(
+    ("sink_mps", "error_now_m", "commits"),
+    [
+        (2.1, 0.13, True),  # cannot stop in 0.4 m at 3 m/s²: the predicted touchdown suffices
+        (1.0, 0.13, False),  # can stop: the thesis's gate (centred within 0.10 m) holds
+        (1.0, 0.05, True),  # centred: commits as ever
+    ],
+)
+def test_commit_when_the_roof_can_no_longer_be_avoided(
+    sink_mps: float, error_now_m: float, commits: bool
+) -> None:
+    """Below the commit height, off-centre, sinking faster than the final descent can stop before
+    the feet meet the roof: a climb would only touch it and lift off (a touch-and-go), so the
+    predicted touchdown on the pad is enough to commit.  Slower, the gate stays the thesis's."""
+    m = MissionConfig()
+    c = m.controller
+    sm = _machine(Phase.DESCEND, m)
+    height = c.landing_gear_height_m + 0.4
+    assert height <= c.commit_height_m
+    obs = _obs(0.0, height_m=height, error_now_m=error_now_m, predicted_miss_m=0.04, sink_speed_mps=sink_mps)
+    tr = sm.step(obs)
+    if commits:
+        assert tr is not None and tr.target is Phase.COMMIT
+        assert ("too fast to stop" in tr.reason) == (error_now_m > c.commit_radius_m)
+    else:
+        assert tr is None and sm.phase is Phase.DESCEND
+    # never on a stale fix, nor on a predicted miss
+    for stale in ({"fix_age_s": 1.0}, {"predicted_miss_m": 0.3}):
+        sm = _machine(Phase.DESCEND, m)
+        tr = sm.step(
+            _obs(
+                0.0,
+                height_m=height,
+                error_now_m=0.13,
+                sink_speed_mps=3.0,
+                **{"predicted_miss_m": 0.04, **stale},
+            )
+        )
+        assert tr is None or tr.target is not Phase.COMMIT
+
+
 # ---------------------------------------------------------------- on the roof: never disarm a flying vehicle
 
 

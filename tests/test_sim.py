@@ -15,7 +15,6 @@ from lander.pipeline import LandingPipeline, TickInputs, TickOutput
 from lander.sim.lockstep import run_landing
 from lander.sim.world import World
 from lander.telemetry import Command, FlightMode
-from tests.sim_models import with_untuned_ekf
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -43,9 +42,9 @@ def test_thesis_scenarios_land_on_the_pad(name: str) -> None:
 def test_a_robot_braking_at_3mps2_is_landed_in_a_stop() -> None:
     """hard_stop_and_go_brake_2mps: the descent quickens only once the stationary model says the
     pad stands (and the recorded gate says so), and the vehicle touches down while it stands."""
-    # seed 0 under the untuned EKF's error: under the tuned one it passes the commit height too
-    # fast, loses the pad 0.2 m over the roof and touches down while lost (docs/results.md, top)
-    mission = with_untuned_ekf(load_mission(ROOT / "missions/hard_stop_and_go_brake_2mps.yaml"))
+    # seed 0 arrives at the commit height at 2.4 m/s, 0.13 m off-centre: it commits on the predicted
+    # touchdown, as the roof can no longer be avoided (it used to climb, touch and lift off)
+    mission = load_mission(ROOT / "missions/hard_stop_and_go_brake_2mps.yaml")
     standing: list[tuple[float, float]] = []  # (robot's true speed, chosen down speed) while standing
     moving_fast: list[float] = []  # down speeds chosen while the pad was not judged standing
     robot_at_touchdown_mps: list[float] = []
