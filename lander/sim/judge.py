@@ -1,4 +1,5 @@
-"""How a landing is judged, the same everywhere: by the truth at first contact, never by the pipeline.
+"""How a landing is judged, the same everywhere: by the truth at the contact the vehicle stays on, never
+by the pipeline.
 
 The lockstep simulator, the built-in fake autopilot and a real autopilot's SITL (with lander's
 virtual robot) all call :func:`contact` when the feet reach a surface, keep what it returns in
