@@ -374,5 +374,7 @@ def test_lockstep_judge_counts_the_contact_the_vehicle_stays_on() -> None:
     fly((0.0, 0.0, -1.0), 2.0)  # and off it again
     assert world.touchdown is None and world.contacts.lift_offs == 1
     assert world.contacts.outcome(sim) == "touch_and_go"
+    left = world.contacts.judged  # what a touch-and-go reports: where it touched
+    assert left is not None and left.on_roof and left.error_m < 0.05
     fly((0.0, 0.0, 0.5), 6.0)  # down again
     assert world.contacts.outcome(sim) == "landed" and world.contacts.lift_offs == 1

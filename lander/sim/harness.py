@@ -57,7 +57,8 @@ class SimHarness(Protocol):
         ...
 
     def touchdown(self) -> Touchdown | None:
-        """The contact the vehicle is on, judged from truth (None: none, or it flew off again)."""
+        """The contact the outcome is judged by, from truth: the one the vehicle stays on, else the
+        one it flew off from (None: it never touched)."""
         ...
 
     def touchdown_clock_s(self) -> float | None:
@@ -116,7 +117,7 @@ class BuiltInAutopilot:
         return self.fake.camera_view()
 
     def touchdown(self) -> Touchdown | None:
-        return self.fake.px4.world.touchdown
+        return self.fake.px4.world.contacts.judged
 
     def touchdown_clock_s(self) -> float | None:
         return None
@@ -163,7 +164,7 @@ class VirtualRobot:
         return None if self.world is None else self.world.last_view
 
     def touchdown(self) -> Touchdown | None:
-        return None if self.world is None else self.world.touchdown
+        return None if self.world is None else self.world.contacts.judged
 
     def touchdown_clock_s(self) -> float | None:
         return None if self.world is None else self.world.touchdown_clock_s

@@ -61,6 +61,11 @@ class Contacts:
         self.left: Touchdown | None = None  # the contact it lifted off from, while flying again
         self.lift_offs = 0
 
+    @property
+    def judged(self) -> Touchdown | None:
+        """The contact the outcome is judged by: the one stayed on, else the one flown off from."""
+        return self.touchdown or self.left
+
     def touched(self, td: Touchdown) -> bool:
         """A contact at ``td`` (any sample on a surface): True when it is a new one."""
         if self.touchdown is not None:

@@ -203,7 +203,7 @@ def _judge(
     ticks: int,
 ) -> RunResult:
     contacts = world.contacts
-    td = contacts.touchdown or contacts.left
+    td = contacts.judged
     first = pipeline.first_detection_s
     outcome = "timeout"
     time_to_land = err = speeds = None
