@@ -283,8 +283,9 @@ class Guards:
             # the thesis's gate asks to be centred now; when the roof cannot be avoided any more
             # (a standing pad's quick descent, arriving faster than it can stop), the predicted
             # touchdown on the pad is enough: a climb would touch it anyway, and then lift off
-            forced = low and fresh and on_the_pad and not centred and self.roof_unavoidable(obs)
-            can_commit = low and fresh and on_the_pad and (centred or forced)
+            gate = low and fresh and on_the_pad
+            forced = gate and not centred and self.roof_unavoidable(obs)
+            can_commit = gate and (centred or forced)
             commit_ok = self._held("commit", can_commit, now, g.commit_dwell_s)
             miss_predicted = self._held("miss", low and not can_commit, now, g.go_around_after_s)
         out_of_retries = retries >= f.max_retries

@@ -66,12 +66,10 @@ class Contacts:
         """The contact the outcome is judged by: the one stayed on, else the one flown off from."""
         return self.touchdown or self.left
 
-    def touched(self, td: Touchdown) -> bool:
-        """A contact at ``td`` (any sample on a surface): True when it is a new one."""
-        if self.touchdown is not None:
-            return False
-        self.touchdown, self.left = td, None
-        return True
+    def touched(self, td: Touchdown) -> None:
+        """A contact at ``td``, when the vehicle is not already on one."""
+        if self.touchdown is None:
+            self.touchdown, self.left = td, None
 
     def clearance(self, above_surface_m: float) -> bool:
         """The feet are this high above what is under them: True when that is a lift-off."""

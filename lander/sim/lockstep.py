@@ -208,6 +208,8 @@ def _judge(
     outcome = "timeout"
     time_to_land = err = speeds = None
     judged = contacts.outcome(world.sim)
+    # a contact decides, unless lander aborted (or was released) before the one it stays on; a
+    # flight that flew off its contact and never came down again is judged by that contact
     if judged is not None and (contacts.left is not None or not (aborted or released)):
         assert td is not None
         speeds = (td.horizontal_speed_mps, td.vertical_speed_mps)
