@@ -8,10 +8,13 @@ overrides, flown interleaved (flight 0 of every variant, then flight 1, ...), on
 A variant is ``NAME:KEY=JSON;KEY=JSON`` (dotted mission keys, as ``lander.sim.sitl.fly`` takes
 them), on top of the head-to-head's stationary scenario; ``NAME+lte:...`` also starts PX4's
 ``landing_target_estimator`` after boot (the irlock path that ``frame: angles`` needs; the SIH
-airframe does not start it).  Besides the touchdown, each flight's MCAP gives the horizontal
-offset by truth between vehicle and pad while PX4 descends 2.0-0.4 m over it (RMS): a touchdown is
-one draw from that, so it tells variants apart in fewer flights.  About 50 s a flight; a re-run
-skips what OUT/flights.jsonl already holds, and ``--table`` prints it.
+airframe does not start it); ``NAME+gnss:...`` replaces SIH's GNSS receiver, before lander starts,
+with one that reports its own accuracy (``bench/honest_gnss.py``; ``gnss.pos_sd_m=0.02`` and the
+like set its noise).  ``boot.PARAM=VALUE`` sets a PX4 parameter at boot.  Besides the touchdown,
+each flight's MCAP gives the horizontal offset by truth between vehicle and pad while PX4 descends
+2.0-0.4 m over it (RMS): a touchdown is one draw from that, so it tells variants apart in fewer
+flights.  About 50 s a flight; a re-run skips what OUT/flights.jsonl already holds, and ``--table``
+prints it.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from honest_gnss import BOOT_PARAMS, HonestGnss, replace_sih_receiver
 
 ROOT = Path(__file__).resolve().parents[1]
 MISSION = ROOT / "missions/px4-sitl-virtual-camera.yaml"
@@ -34,10 +38,12 @@ BASE: dict[str, object] = {
 }
 
 
-def parse_variant(text: str) -> tuple[str, bool, dict[str, object]]:
-    """``NAME[+lte]:KEY=JSON;...`` → (name, start the estimator, overrides)."""
+def parse_variant(text: str) -> tuple[str, set[str], dict[str, object]]:
+    """``NAME[+lte][+gnss]:KEY=JSON;...`` → (name, its options, overrides)."""
     name, _, rest = text.partition(":")
-    lte = name.endswith("+lte")
+    options = set(name.split("+")[1:])
+    if options - {"lte", "gnss"}:
+        raise SystemExit(f"{text!r}: unknown option(s) {sorted(options - {'lte', 'gnss'})}")
     overrides: dict[str, object] = {}
     for item in filter(None, rest.split(";")):
         key, sep, value = item.partition("=")
@@ -47,7 +53,17 @@ def parse_variant(text: str) -> tuple[str, bool, dict[str, object]]:
             overrides[key.strip()] = json.loads(value)
         except json.JSONDecodeError as exc:
             raise SystemExit(f"{text!r}: {key} is not JSON ({exc})") from exc
-    return name, lte, overrides
+    return name, options, overrides
+
+
+def split_overrides(
+    overrides: dict[str, object],
+) -> tuple[dict[str, object], dict[str, float], dict[str, float]]:
+    """(mission keys, PX4's parameters at boot, the receiver's settings)."""
+    mission = {k: v for k, v in overrides.items() if not k.startswith(("boot.", "gnss."))}
+    boot = {k[5:]: float(v) for k, v in overrides.items() if k.startswith("boot.")}  # type: ignore[arg-type]
+    gnss = {k[5:]: float(v) for k, v in overrides.items() if k.startswith("gnss.")}  # type: ignore[arg-type]
+    return mission, boot, gnss
 
 
 def descent_offset_rms_m(record: Path, low_m: float = 0.4, high_m: float = 2.0) -> float | None:
@@ -95,7 +111,9 @@ def main() -> int:
     from lander.sim.sitl import SitlAutopilot, SitlError, fly, locate
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("variants", nargs="*", help="NAME[+lte]:KEY=JSON;KEY=JSON (NAME: alone is the mission)")
+    ap.add_argument(
+        "variants", nargs="*", help="NAME[+lte][+gnss]:KEY=JSON;KEY=JSON (NAME: alone is the mission)"
+    )
     ap.add_argument("--flights", type=int, default=8, help="flights per variant (default 8)")
     ap.add_argument("--out", type=Path, default=ROOT / "runs/px4-delegate-ab")
     ap.add_argument("--table", action="store_true", help="print the table of what is there, fly nothing")
@@ -121,18 +139,38 @@ def main() -> int:
         except SitlError as exc:
             started[autopilot.root] = f"FAILED: {exc}"
 
+    receivers: list[HonestGnss] = []
+
     for i in range(args.flights):
-        for name, lte, overrides in variants:
+        for name, options, overrides in variants:
             if (name, i) in have:
                 continue
+            lte, honest = "lte" in options, "gnss" in options
+            mission, boot, receiver_settings = split_overrides(overrides)
             out_dir = args.out / name / f"{i:02d}"
-            summary = fly(
-                install,
-                MISSION,
-                out_dir,
-                {**BASE, **overrides},
-                during=start_estimator if lte else None,
-            )
+
+            def feed(
+                autopilot: SitlAutopilot, seed: int = i, settings: dict[str, float] = receiver_settings
+            ) -> None:
+                receivers.append(replace_sih_receiver(autopilot, seed=seed, **settings))
+
+            try:
+                summary = fly(
+                    install,
+                    MISSION,
+                    out_dir,
+                    {**BASE, **mission},
+                    during=start_estimator if lte else None,
+                    params={**(BOOT_PARAMS if honest else {}), **boot} or None,
+                    before=feed if honest else None,
+                )
+            except RuntimeError as exc:
+                summary = {"outcome": f"not flown: {exc}"}
+            receiver = None
+            while receivers:
+                gnss = receivers.pop()
+                gnss.stop()
+                receiver = {"sent": gnss.sent, "error": gnss.error, "sysid": gnss.sysid}
             record = out_dir / "flight.mcap"
             result = {
                 "variant": name,
@@ -143,6 +181,7 @@ def main() -> int:
                 "descent_offset_rms_m": descent_offset_rms_m(record) if record.exists() else None,
                 "overrides": overrides,
                 "estimator_start": started.get((out_dir / "sitl").resolve()) if lte else None,
+                "receiver": receiver,
             }
             done.append(result)
             with store.open("a") as f:

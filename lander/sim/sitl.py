@@ -282,14 +282,16 @@ def fly(
     during: Callable[[SitlAutopilot, Path], None] | None = None,
     timeout_s: float = 400.0,
     params: dict[str, float] | None = None,
+    before: Callable[[SitlAutopilot], None] | None = None,
 ) -> dict[str, object]:
     """One whole `lander fly` against a fresh boot: its JSON summary, with its exit code.
 
     ``overrides`` are dotted mission keys (``sim.ugv.speed_mps``); the connection url is the
     boot's; ``params`` are the autopilot's parameters at boot (ArduPilot's PLND_* take effect only
     at boot).  ``during(autopilot, lander_log)`` runs in a thread beside the flight (a pilot's
-    takeover, killing the autopilot).  The autopilot's log, lander's log and the flight's MCAP stay
-    in ``out_dir``.
+    takeover, killing the autopilot); ``before(autopilot)`` runs once it is up, before lander starts
+    (a sensor fed to it that must be in place before arming).  The autopilot's log, lander's log and
+    the flight's MCAP stay in ``out_dir``.
     """
     import json
     import sys
@@ -301,6 +303,8 @@ def fly(
     autopilot = SitlAutopilot(install, out_dir / "sitl", params=params)
     autopilot.start()
     try:
+        if before is not None:
+            before(autopilot)
         base = yaml.safe_load(mission_path.read_text())
         pad = base.get("pad")
         if isinstance(pad, str) and not Path(pad).is_absolute():
