@@ -121,16 +121,20 @@ def replace_sih_receiver(
     does not."""
     gnss = HonestGnss(autopilot.gcs_url, seed=seed, **settings)  # type: ignore[arg-type]
     gnss.start()
-    deadline = time.monotonic() + timeout_s
-    while gnss.sent < 16:
-        if gnss.error or time.monotonic() > deadline:
-            raise RuntimeError(f"honest GNSS: {gnss.error or 'nothing sent'}")
-        time.sleep(0.2)
-    autopilot.px4_command("sensor_gps_sim", "stop")
-    while time.monotonic() < deadline:
-        selected = autopilot.px4_command("listener", "vehicle_gps_position", "-n", "1")
-        if "MAVLINK" in selected:
-            return gnss
-        time.sleep(1.0)
-    gnss.stop()
-    raise RuntimeError("honest GNSS: PX4 did not select it")
+    try:
+        deadline = time.monotonic() + timeout_s
+        while gnss.sent < 16:
+            if gnss.error or time.monotonic() > deadline:
+                raise RuntimeError(f"honest GNSS: {gnss.error or 'nothing sent'}")
+            time.sleep(0.2)
+        autopilot.px4_command("sensor_gps_sim", "stop")
+        while time.monotonic() < deadline:
+            if "MAVLINK" in autopilot.px4_command("listener", "vehicle_gps_position", "-n", "1"):
+                return gnss
+            time.sleep(1.0)
+        raise RuntimeError("honest GNSS: PX4 did not select it")
+    except Exception as exc:  # SitlError from a PX4 command as well: no flight without the receiver
+        gnss.stop()
+        if isinstance(exc, RuntimeError):
+            raise
+        raise RuntimeError(f"honest GNSS: {exc}") from exc
