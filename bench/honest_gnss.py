@@ -19,8 +19,9 @@ from typing import Any
 
 import numpy as np
 
-EARTH_RADIUS_M = 6378137.0
-HIL_STATE_QUATERNION = 115
+from lander.frames import ned_to_geodetic
+from lander.vehicle.profiles import HIL_STATE_QUATERNION
+
 BOOT_PARAMS = {"MAV_USEHILGPS": 1.0}
 
 
@@ -90,9 +91,9 @@ class HonestGnss:
             ) * self.pos_sd_m * self.rng.standard_normal(3)
             vel_mps = np.array([sample.vx, sample.vy, sample.vz]) / 100.0
             vel_mps = vel_mps + self.vel_sd_mps * self.rng.standard_normal(3)
-            lat_deg = sample.lat * 1e-7 + math.degrees(pos_noise_m[0] / EARTH_RADIUS_M)
-            lon_deg = sample.lon * 1e-7 + math.degrees(
-                pos_noise_m[1] / (EARTH_RADIUS_M * math.cos(math.radians(sample.lat * 1e-7)))
+            noise_ned_m = (pos_noise_m[0], pos_noise_m[1], 1.5 * pos_noise_m[2])  # vertical 1.5x
+            lat_deg, lon_deg, alt_m = ned_to_geodetic(
+                noise_ned_m, (sample.lat * 1e-7, sample.lon * 1e-7, sample.alt / 1e3)
             )
             speed_mps = float(np.hypot(vel_mps[0], vel_mps[1]))
             cog_cdeg = int(round(math.degrees(math.atan2(vel_mps[1], vel_mps[0])) % 360 * 100))
@@ -102,7 +103,7 @@ class HonestGnss:
                 3,  # 3D fix
                 int(round(lat_deg * 1e7)),
                 int(round(lon_deg * 1e7)),
-                int(round(sample.alt - 1500.0 * pos_noise_m[2])),  # mm, up
+                int(round(alt_m * 1e3)),  # mm
                 eph_cm,
                 int(eph_cm * 1.5),
                 int(round(speed_mps * 100)),

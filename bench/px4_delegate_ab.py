@@ -167,7 +167,7 @@ def main() -> int:
             except RuntimeError as exc:
                 summary = {"outcome": f"not flown: {exc}"}
             receiver = None
-            while receivers:
+            if receivers:  # the one feed() started for this flight
                 gnss = receivers.pop()
                 gnss.stop()
                 receiver = {"sent": gnss.sent, "error": gnss.error, "sysid": gnss.sysid}
