@@ -644,6 +644,7 @@ class Flight:
             td_error = td.error_m
             rel_speed = (td.horizontal_speed_mps, td.vertical_speed_mps)
         use = self.sim.camera_use() if self.sim is not None else None
+        aids_sent, aid_age_s = self.vehicle.velocity_aid_age_s
         tel = self.vehicle.telemetry()
         gaps = np.diff(self._send_times_s) if len(self._send_times_s) > 1 else np.array([])
         rate = None
@@ -688,6 +689,8 @@ class Flight:
             final_armed=tel.armed if tel is not None else None,
             judged_by_truth=td is not None,
             landing_targets_sent=self.vehicle.landing_targets_sent,
+            velocity_aids_sent=aids_sent,
+            velocity_aid_age_s=aid_age_s,
         )
 
 

@@ -506,6 +506,31 @@ class DelegateConfig(_Model):
         "approach to its target (PX4: MPC_XY_TRAJ_P, at most 1/s) then closes it this much faster, the "
         "P of a PI loop around the autopilot's whose I is the trim; 1: the pad where it is",
     )
+    velocity_aid: Literal["off", "standing", "always"] = Field(
+        "off",
+        description="also send the autopilot the vehicle's velocity over the pad as the camera sees it "
+        "(the slope of the last fixes' offsets), for its estimator to fuse as external vision (PX4: "
+        "ODOMETRY, body FRD, velocity only; needs EKF2_EV_CTRL 4 and EKF2_EV_DELAY, docs/delegate.md): "
+        "standing, while the estimator's stationary model judges the pad standing (it must be in "
+        "estimator.models); always, on every fix (a pad that never moves: over a moving one it is no "
+        "ground velocity). On PX4 SIH it lowered EKF2's velocity error a little and the landings not "
+        "at all (docs/results.md)",
+    )
+    velocity_aid_window_s: Annotated[float, Field(gt=0.05, le=2.0, allow_inf_nan=False)] = Field(
+        0.2, description="the fixes the velocity aid's slope is fitted through, s"
+    )
+    velocity_aid_min_sd_mps: Annotated[float, Field(gt=0.0, le=2.0, allow_inf_nan=False)] = Field(
+        0.05, description="the velocity aid's horizontal standard deviation is sent as at least this, m/s"
+    )
+    velocity_aid_sd_per_height_per_s: NonNegFloat = Field(
+        0.05,
+        description="and as at least this times the height over the pad, m/s per m: the offsets are "
+        "tilted with the autopilot's attitude, whose error moves them by the height times it (PX4 "
+        "SIH: 0.02-0.09 m/s RMS below 3 m, 0.25 at 4-6 m)",
+    )
+    velocity_aid_max_height_m: PositiveFloat = Field(
+        2.5, description="no velocity aid from higher over the pad than this, m"
+    )
     autopilot_params: dict[str, float] = Field(
         default_factory=dict,
         description="autopilot parameters lander sets before take-off in delegate mode, and sets back "
@@ -1273,6 +1298,15 @@ class MissionConfig(_Model):
                 f"controller.contact_speed_mps ({self.controller.contact_speed_mps}) must be at least "
                 f"fsm.guards.contact_push_min_mps ({push}): contact is recognised only while pushed down "
                 "that hard"
+            )
+        if (
+            self.controller.delegate.velocity_aid == "standing"
+            and MotionModel.STATIONARY not in self.estimator.models
+        ):
+            raise ValueError(
+                "controller.delegate.velocity_aid is standing, but estimator.models has no stationary "
+                "model to judge the pad standing: add stationary to it, or use always for a pad that "
+                "never moves"
             )
         return self
 

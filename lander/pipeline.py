@@ -16,7 +16,7 @@ from lander.config import AbortAction, MissionConfig, MotionModel
 from lander.control import make_controller
 from lander.control.base import Controller, ControlOutput, PhaseTargets, TargetKind, VehicleState
 from lander.control.contact import ContactDetector, OnTheRoof
-from lander.control.delegate import OffsetTrim, landing_target
+from lander.control.delegate import OffsetTrim, landing_target, velocity_aid
 from lander.control.landing import (
     DescentGate,
     along_track_accel_mps2,
@@ -31,6 +31,7 @@ from lander.control.pid import clamp
 from lander.control.search import SearchFollower, footprint_m, pattern_points, pursuit_sweep_offset_m
 from lander.control.view import LeanModel, ViewLimit, lean_of, wide_axis_heading_deg, wide_axis_yaw_deg
 from lander.estimation.dead_reckoning import DeadReckoning
+from lander.estimation.ground_velocity import GroundVelocityWindow
 from lander.estimation.target import PositionHistory, TargetEstimate, TargetFilter, UpdateResult
 from lander.estimation.velocity_error import make_velocity_error_observer
 from lander.frames import rot_from_rpy, wrap_angle_deg
@@ -126,6 +127,7 @@ class LandingPipeline:
             mission.controller.delegate.trim_rate_per_s, mission.controller.delegate.trim_max_m
         )
         self.target_frame = None if frame == "auto" else TargetFrame(frame)
+        self.ground_velocity = GroundVelocityWindow(mission.controller.delegate.velocity_aid_window_s)
 
     def _fix_age_s(self, now_s: float) -> float | None:
         return None if self.last_fix_capture_s is None else now_s - self.last_fix_capture_s
@@ -239,6 +241,17 @@ class LandingPipeline:
         must_fly[2] = 0.0
         shift = must_fly * d.lead_s
         shift[:2] += trim
+        # over a standing pad the camera measures the vehicle's ground velocity; over a moving one
+        # it would tell the autopilot the robot's motion as its own
+        aid = None
+        if d.velocity_aid == "always" or (d.velocity_aid == "standing" and self.pad_standing):
+            aid = velocity_aid(
+                self.ground_velocity.velocity(),
+                tel.attitude,
+                d.velocity_aid_min_sd_mps,
+                d.velocity_aid_sd_per_height_per_s,
+                d.velocity_aid_max_height_m,
+            )
         return landing_target(
             t,
             pad_ned,
@@ -248,6 +261,7 @@ class LandingPipeline:
             self.pad_radius_m,
             self.target_frame,
             offset_gain=d.offset_gain,
+            aid=aid,
         )
 
     def _ingest(self, frame: FrameResult | None) -> UpdateResult | None:
@@ -268,6 +282,7 @@ class LandingPipeline:
             float(np.linalg.norm(fix.offset_ned_m)),
         )
         if result.accepted:
+            self.ground_velocity.add(fix.capture_time_s, fix.offset_ned_m)
             self.last_fix_capture_s = fix.capture_time_s
             self.last_fix_ned_m = pad_ned
             if self.first_detection_s is None:

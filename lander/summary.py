@@ -79,6 +79,8 @@ class FlightSummary:
     final_armed: bool | None = None
     judged_by_truth: bool = False  # a simulator's truth judged the touchdown
     landing_targets_sent: int = 0  # delegate mode: LANDING_TARGET messages to the autopilot
+    velocity_aids_sent: int = 0  # delegate mode: ODOMETRY beside them (controller.delegate.velocity_aid)
+    velocity_aid_age_s: float | None = None  # their median age when sent: PX4's EKF2_EV_DELAY
 
     def as_json(self) -> dict[str, Any]:
         return {k: v for k, v in self.__dict__.items()}
@@ -150,6 +152,12 @@ class FlightSummary:
             link += f"; {self.frames} frames, the pad seen in {self.detections}"
             if self.landing_targets_sent:
                 link += f"; {self.landing_targets_sent} landing targets to the autopilot's precision landing"
+            if self.velocity_aids_sent and self.velocity_aid_age_s is not None:
+                age_s = self.velocity_aid_age_s
+                link += (
+                    f", {self.velocity_aids_sent} velocity aids {age_s:.3f} s old when sent "
+                    f"(PX4 stamps them on arrival: EKF2_EV_DELAY {age_s * 1e3:.0f})"
+                )
             out.append(link)
         if self.frame_to_setpoint_p95_s is not None:
             latency_ms = self.frame_to_setpoint_p95_s * 1e3

@@ -72,6 +72,16 @@ class TargetFrame(StrEnum):
 
 
 @dataclass(frozen=True, slots=True)
+class VelocityAid:
+    """The vehicle's velocity over a standing pad, seen by the camera, for the autopilot's estimator
+    to fuse (PX4: ODOMETRY, velocity only, body FRD; docs/delegate.md)."""
+
+    time_s: float  # when it holds, on lander's clock
+    velocity_frd_mps: tuple[float, float, float]  # body forward-right-down
+    sd_mps: float  # horizontal; the vertical is sent three times as uncertain
+
+
+@dataclass(frozen=True, slots=True)
 class LandingTarget:
     """The pad as delegate mode tells the autopilot, every form of it: the adapter puts the one
     its autopilot takes (``frame``) on the wire.  Stamped with the tick's time on lander's clock."""
@@ -84,6 +94,7 @@ class LandingTarget:
     distance_m: float
     size_rad: float  # the pad's angular size
     frame: TargetFrame | None  # None: the one the autopilot takes (its profile says)
+    velocity_aid: VelocityAid | None = None  # sent beside it (controller.delegate.velocity_aid)
 
 
 @dataclass(frozen=True, slots=True)

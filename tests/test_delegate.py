@@ -18,7 +18,7 @@ import pytest
 import lander.app
 from lander.config import MissionConfig, load_mission
 from lander.control.delegate import landing_target
-from lander.frames import Attitude
+from lander.frames import Attitude, rot_from_rpy
 from lander.fsm import Phase
 from lander.record.mcap_recorder import McapRecorder
 from lander.record.reader import read_log
@@ -420,3 +420,70 @@ def test_the_trim_integrates_fixes_only_and_is_bounded() -> None:
     off = OffsetTrim(rate_per_s=0.0, max_m=0.3)
     for i in range(20):
         assert not np.any(off.update(0.1 * i, np.array([1.0, 1.0])))
+
+
+def _with_velocity_aid(mission: MissionConfig, mode: str = "always") -> MissionConfig:
+    delegate = mission.controller.delegate.model_copy(
+        update={
+            "velocity_aid": mode,
+            "autopilot_params": {**mission.controller.delegate.autopilot_params, "EKF2_EV_CTRL": 4.0},
+        }
+    )
+    return mission.model_copy(
+        update={"controller": mission.controller.model_copy(update={"delegate": delegate})}
+    )
+
+
+def test_the_velocity_aid_is_the_vehicles_ground_velocity_in_body_axes_and_replays(tmp_path: Path) -> None:
+    """Over a standing pad, delegate mode sends the camera's ground velocity beside each target
+    (ODOMETRY, body FRD) from below ``velocity_aid_max_height_m``; it is the truth's within the
+    slope's noise, and a log replays to the same messages."""
+    mission = _with_velocity_aid(_delegate())
+    path = tmp_path / "aid.mcap"
+    summary, flight = asyncio.run(_fly(mission, path))
+    assert summary.outcome in ("landed", "missed"), summary.lines()
+    assert isinstance(flight.sim, BuiltInAutopilot)
+    odometry = flight.sim.fake.stats.odometry
+    log = read_log(path)
+    sent = [k for k in log.ticks if k.get("landing_target") and k["landing_target"]["velocity_aid"]]
+    assert len(sent) > 10 and len(odometry) == len(sent) == summary.velocity_aids_sent
+    # sent about half the slope's window after the middle it holds at, plus the camera's latency:
+    # what PX4, stamping them on arrival, must be told as EKF2_EV_DELAY (the summary says it)
+    window_s = mission.controller.delegate.velocity_aid_window_s
+    assert summary.velocity_aid_age_s is not None
+    assert window_s / 2 < summary.velocity_aid_age_s < window_s / 2 + 0.15
+    assert "EKF2_EV_DELAY" in "\n".join(summary.lines())
+    assert {frame for _, frame, *_ in odometry} == {12}  # MAV_FRAME_BODY_FRD, the one PX4 takes
+    limit_m = mission.controller.delegate.velocity_aid_max_height_m
+    for k in sent:  # from below the aid's height only, and never without a target beside it
+        assert k["landing_target"]["offset_frd_m"][2] <= limit_m + 0.3
+    # against the truth: the vehicle's velocity from its true track, at the aid's time
+    truth = [(m[0], m[2]["pose"]["position"]) for m in log.messages["/truth/uav"]]
+    tick_s = {m[0]: m[2]["time_s"] for m in log.messages["/tick"]}
+    times = np.array([tick_s[t] for t, _ in truth])
+    track = np.array([[p["x"], p["y"], p["z"]] for _, p in truth])
+    order = np.argsort(times)
+    times, track = times[order], track[order]
+    velocity = np.gradient(track, times, axis=0)
+    errors = []
+    for k in sent:
+        aid = k["landing_target"]["velocity_aid"]
+        roll, pitch, yaw = k["telemetry"]["attitude_rpy_rad"]
+        ned = rot_from_rpy(roll, pitch, yaw) @ np.array(aid["velocity_frd_mps"])
+        true = np.array([np.interp(aid["time_s"], times, velocity[:, i]) for i in range(2)])
+        errors.append(ned[:2] - true)
+    rms_mps = float(np.sqrt(np.mean(np.square(errors))))
+    assert rms_mps < 0.1, rms_mps
+    report = replay(log)
+    assert report.verdict(0.0) == "exact", report.as_json()
+
+
+def test_a_velocity_aid_while_standing_needs_the_stationary_model() -> None:
+    mission = _delegate()
+    with pytest.raises(ValueError, match="no stationary model"):
+        MissionConfig.model_validate(
+            {
+                **mission.model_dump(),
+                "controller": {**mission.controller.model_dump(), "delegate": {"velocity_aid": "standing"}},
+            }
+        )

@@ -434,3 +434,34 @@ def test_in_closed_loop_the_receiver_reads_the_simulated_error_closer_than_the_p
         assert run_landing(mission, seed=0, on_tick=watch).outcome == "landed"
         rms[source] = float(np.sqrt(np.mean(np.square(misses))))
     assert rms["gnss"] < 0.85 * rms["position"], rms  # measured 0.112 against 0.156 m/s
+
+
+def test_the_ground_velocity_is_the_slope_of_the_pad_offsets_and_bridges_no_gap() -> None:
+    from lander.estimation.ground_velocity import GroundVelocityWindow
+
+    rng = np.random.default_rng(3)
+    window = GroundVelocityWindow(0.2)
+    vehicle_mps = np.array([0.3, -0.2, 0.1])
+    pad = np.array([1.0, 2.0, 3.0])
+    errors, sds = [], []
+    for k in range(120):
+        t = k / 30.0
+        offset = pad - vehicle_mps * t + rng.normal(0.0, 0.004, 3)
+        window.add(t, offset)
+        ground = window.velocity()
+        if k < 3:
+            assert ground is None  # fewer than four fixes: no slope
+            continue
+        assert ground is not None
+        if k >= 7:  # a full window: stamped at its middle
+            assert ground.time_s == pytest.approx(t - 0.1, abs=0.02)
+        errors.append(ground.velocity_ned_mps - vehicle_mps)
+        sds.append(ground.sd_mps)
+    rms = np.sqrt(np.mean(np.square(errors), axis=0))
+    assert np.all(rms < 0.06), rms
+    # the reported scatter is the slope's: within a factor two of what it is
+    assert 0.5 < float(np.median(sds)) / float(np.sqrt(np.mean(rms[:2] ** 2))) < 2.0
+    window.add(4.5, pad)  # after a gap: a new window, no slope across it
+    assert window.velocity() is None
+    window.add(4.6, np.array([np.nan, 0.0, 0.0]))  # a non-finite fix is left out
+    assert window.velocity() is None

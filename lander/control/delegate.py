@@ -14,8 +14,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lander.control.pid import limit_norm
+from lander.estimation.ground_velocity import GroundVelocity
 from lander.frames import Attitude, rot_from_rpy
-from lander.telemetry import LandingTarget, TargetFrame
+from lander.telemetry import LandingTarget, TargetFrame, VelocityAid
 
 Vec = NDArray[np.float64]
 
@@ -71,6 +72,30 @@ class OffsetTrim:
         return self.trim_ne_m
 
 
+def velocity_aid(
+    ground: GroundVelocity | None,
+    attitude: Attitude,
+    min_sd_mps: float,
+    sd_per_height_per_s: float,
+    max_height_m: float,
+) -> VelocityAid | None:
+    """The camera's ground velocity as the autopilot's estimator takes it: body FRD (PX4 v1.17 takes
+    ODOMETRY velocity in no other frame, and rotates it back with its own attitude).  Its
+    uncertainty grows with the height: the offsets are tilted into NED with the autopilot's
+    attitude, whose error moves them by the height times that error (on PX4 SIH about 1 degree,
+    0.09 m at 5 m).  None above ``max_height_m``, without a slope, or when not finite."""
+    if ground is None or not (0.0 < ground.height_m <= max_height_m):
+        return None
+    angles = (attitude.roll_rad, attitude.pitch_rad, attitude.yaw_rad)
+    if not all(math.isfinite(a) for a in angles):
+        return None
+    frd = rot_from_rpy(*angles).T @ ground.velocity_ned_mps
+    sd_mps = max(min_sd_mps, ground.sd_mps, sd_per_height_per_s * ground.height_m)
+    if not (np.all(np.isfinite(frd)) and math.isfinite(sd_mps)):
+        return None
+    return VelocityAid(ground.time_s, (float(frd[0]), float(frd[1]), float(frd[2])), sd_mps)
+
+
 def landing_target(
     time_s: float,
     pad_ned_m: Vec,
@@ -80,6 +105,7 @@ def landing_target(
     pad_radius_m: float,
     frame: TargetFrame | None,
     offset_gain: float = 1.0,
+    aid: VelocityAid | None = None,
 ) -> LandingTarget | None:
     """The pad as a landing target; None when any of it would not be finite (never send NaN).
 
@@ -108,4 +134,5 @@ def landing_target(
         distance_m=distance_m,
         size_rad=2.0 * math.atan2(pad_radius_m, distance_m),
         frame=frame,
+        velocity_aid=aid,
     )

@@ -19,7 +19,16 @@ from lander.fsm import Transition
 from lander.perception.detector import MarkerDetection
 from lander.perception.frame import FrameResult
 from lander.perception.pose import PadFix, Rejection
-from lander.telemetry import Command, FlightMode, LandedState, LandingTarget, Setpoint, TargetFrame, Telemetry
+from lander.telemetry import (
+    Command,
+    FlightMode,
+    LandedState,
+    LandingTarget,
+    Setpoint,
+    TargetFrame,
+    Telemetry,
+    VelocityAid,
+)
 
 _OPTIONS = orjson.OPT_SERIALIZE_NUMPY
 
@@ -169,6 +178,13 @@ def landing_target_to_json(t: LandingTarget | None) -> dict[str, Any] | None:
         "distance_m": t.distance_m,
         "size_rad": t.size_rad,
         "frame": None if t.frame is None else t.frame.value,
+        "velocity_aid": None
+        if t.velocity_aid is None
+        else {
+            "time_s": t.velocity_aid.time_s,
+            "velocity_frd_mps": list(t.velocity_aid.velocity_frd_mps),
+            "sd_mps": t.velocity_aid.sd_mps,
+        },
     }
 
 
@@ -176,6 +192,11 @@ def landing_target_from_json(d: dict[str, Any] | None) -> LandingTarget | None:
     if d is None:
         return None
     p, o = d["position_ned_m"], d["offset_frd_m"]
+    a = d.get("velocity_aid")  # logs before it have none
+    aid = None
+    if a is not None:
+        v = a["velocity_frd_mps"]
+        aid = VelocityAid(_num(a["time_s"]), (_num(v[0]), _num(v[1]), _num(v[2])), _num(a["sd_mps"]))
     return LandingTarget(
         _num(d["time_s"]),
         (_num(p[0]), _num(p[1]), _num(p[2])),
@@ -185,6 +206,7 @@ def landing_target_from_json(d: dict[str, Any] | None) -> LandingTarget | None:
         _num(d["distance_m"]),
         _num(d["size_rad"]),
         None if d.get("frame") is None else TargetFrame(d["frame"]),
+        aid,
     )
 
 

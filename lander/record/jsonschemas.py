@@ -256,6 +256,16 @@ _LANDING_TARGET = _obj(
         "distance_m": _num("to the pad, m"),
         "size_rad": _num("the pad's angular size, rad"),
         "frame": {"type": ["string", "null"], "description": "local_ned, body_frd, angles, or null"},
+        "velocity_aid": _obj(
+            "the ODOMETRY sent beside it: the vehicle's velocity over the standing pad, seen by the "
+            "camera (controller.delegate.velocity_aid)",
+            {
+                "time_s": _num(_T),
+                "velocity_frd_mps": _vec(3, "velocity, body forward-right-down, m/s"),
+                "sd_mps": _num("horizontal standard deviation sent, m/s"),
+            },
+            nullable=True,
+        ),
     },
     nullable=True,
 )

@@ -118,7 +118,14 @@ def _target_diff(a: Any, b: Any) -> float:
     if a is None or b is None:
         return math.inf
     pairs = zip((*a.position_ned_m, *a.offset_frd_m), (*b.position_ned_m, *b.offset_frd_m), strict=True)
-    return float(max(abs(x - y) for x, y in pairs))
+    diff = float(max(abs(x - y) for x, y in pairs))
+    aid_a, aid_b = a.velocity_aid, b.velocity_aid
+    if (aid_a is None) != (aid_b is None):
+        return math.inf
+    if aid_a is not None and aid_b is not None:  # m/s, on the same footing: a divergence is any
+        speeds = zip(aid_a.velocity_frd_mps, aid_b.velocity_frd_mps, strict=True)
+        diff = max(diff, *(abs(x - y) for x, y in speeds))
+    return diff
 
 
 def replay(log: FlightLog, mission: MissionConfig | None = None, source: str = "detections") -> ReplayReport:

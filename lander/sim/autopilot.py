@@ -109,7 +109,8 @@ PX4_PARAMS = {
     "PLD_MAX_SRCH": "precland_max_searches",
 }
 # PX4 parameters it reports and takes but does not model, at PX4's defaults
-UNMODELLED_PX4_PARAMS = {"PLD_FAPPR_ALT": 0.1, "MPC_JERK_AUTO": 4.0}
+# (EKF2_EV_CTRL: which external vision EKF2 fuses; 0, none, PX4's default)
+UNMODELLED_PX4_PARAMS = {"PLD_FAPPR_ALT": 0.1, "MPC_JERK_AUTO": 4.0, "EKF2_EV_CTRL": 0.0}
 
 
 class FakePx4:

@@ -111,6 +111,11 @@ class Vehicle(Protocol):
     @property
     def landing_targets_sent(self) -> int: ...
 
+    @property
+    def velocity_aid_age_s(self) -> tuple[int, float | None]:
+        """Velocity aids sent beside the targets, and how old they were when sent (median, s)."""
+        ...
+
     def telemetry(self) -> Telemetry | None:
         """The latest complete snapshot, or None before one has arrived."""
         ...

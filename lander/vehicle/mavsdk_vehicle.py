@@ -13,6 +13,7 @@ from __future__ import annotations
 import asyncio
 import json
 import math
+import statistics
 from collections import deque
 from collections.abc import AsyncIterator, Callable, Mapping
 from typing import Any, TypeVar
@@ -32,7 +33,15 @@ from lander.clock import Clock
 from lander.config import ConnectionConfig, ControllerConfig
 from lander.control.safety import bounded_setpoint
 from lander.frames import Attitude, attitude_at, geodetic_to_ned, rot_from_quaternion
-from lander.telemetry import FlightMode, LandedState, LandingTarget, Setpoint, TargetFrame, Telemetry
+from lander.telemetry import (
+    FlightMode,
+    LandedState,
+    LandingTarget,
+    Setpoint,
+    TargetFrame,
+    Telemetry,
+    VelocityAid,
+)
 from lander.vehicle.base import (
     ParamsNotSet,
     PrecisionLandingParams,
@@ -135,6 +144,7 @@ class MavsdkVehicle:
         self._delegating = False  # delegate mode: the autopilot's precision landing has it
         self._force_declined = False  # a forced disarm declined after it (said once)
         self.landing_targets_sent = 0
+        self._velocity_aid_ages_s: list[float] = []  # each ODOMETRY's age when sent (velocity_aid)
         self._expected_modes: set[FlightMode] = set()
         self._released = False
         self.setpoints_sent = 0
@@ -643,8 +653,51 @@ class MavsdkVehicle:
         if frame is not TargetFrame.ANGLES:
             xyz = target.position_ned_m if frame is TargetFrame.LOCAL_NED else target.offset_frd_m
             fields.update(x=xyz[0], y=xyz[1], z=xyz[2], position_valid=1)
+        if not await self._send_direct("LANDING_TARGET", fields):
+            return False
+        if target.velocity_aid is not None:
+            await self._send_velocity_aid(target.velocity_aid)
+        self.landing_targets_sent += 1
+        return True
+
+    async def _send_velocity_aid(self, aid: VelocityAid) -> None:
+        """ODOMETRY with only a velocity, body FRD: what PX4 v1.17's EKF2 fuses as external vision
+        velocity (EKF2_EV_CTRL bit 2); no position or attitude, which it must not take from us."""
+        sd = aid.sd_mps
+        covariance = [0.0] * 21  # the 6x6 upper-right triangle, row-major: vx, vy, vz at 0, 6, 11
+        covariance[0], covariance[6], covariance[11] = sd * sd, sd * sd, (3.0 * sd) ** 2
+        fields: dict[str, Any] = {
+            "time_usec": int(aid.time_s * 1e6),  # lander's clock, mapped by TIMESYNC like the target
+            "frame_id": 1,  # MAV_FRAME_LOCAL_NED (the pose's; none is fused without EKF2_EV_CTRL bit 0)
+            "child_frame_id": 12,  # MAV_FRAME_BODY_FRD: the velocity's
+            "x": 0.0,
+            "y": 0.0,
+            "z": 0.0,
+            "q": [1.0, 0.0, 0.0, 0.0],
+            "vx": aid.velocity_frd_mps[0],
+            "vy": aid.velocity_frd_mps[1],
+            "vz": aid.velocity_frd_mps[2],
+            "rollspeed": 0.0,
+            "pitchspeed": 0.0,
+            "yawspeed": 0.0,
+            "pose_covariance": [0.0] * 21,
+            "velocity_covariance": covariance,
+            "reset_counter": 0,
+            "estimator_type": 2,  # MAV_ESTIMATOR_TYPE_VISION
+            "quality": 100,
+        }
+        if await self._send_direct("ODOMETRY", fields):
+            self._velocity_aid_ages_s.append(self._clock.now_s() - aid.time_s)
+
+    @property
+    def velocity_aid_age_s(self) -> tuple[int, float | None]:
+        ages = self._velocity_aid_ages_s
+        return len(ages), (statistics.median(ages) if ages else None)
+
+    async def _send_direct(self, name: str, fields: dict[str, Any]) -> bool:
+        assert self._direct is not None
         message = MavlinkMessage(
-            message_name="LANDING_TARGET",
+            message_name=name,
             system_id=0,
             component_id=0,
             target_system_id=self.system_id,
@@ -654,7 +707,6 @@ class MavsdkVehicle:
         try:
             await self._direct.send_message(message)
         except Exception as exc:  # a refused message is not a lost flight: the autopilot times it out
-            log.warning("landing target not sent", error=str(exc) or type(exc).__name__)
+            log.warning("message not sent", message=name, error=str(exc) or type(exc).__name__)
             return False
-        self.landing_targets_sent += 1
         return True
