@@ -426,7 +426,11 @@ def _with_velocity_aid(mission: MissionConfig, mode: str = "always") -> MissionC
     delegate = mission.controller.delegate.model_copy(
         update={
             "velocity_aid": mode,
-            "autopilot_params": {**mission.controller.delegate.autopilot_params, "EKF2_EV_CTRL": 4.0},
+            "autopilot_params": {
+                **mission.controller.delegate.autopilot_params,
+                "EKF2_EV_CTRL": 4.0,
+                "EKF2_EV_DELAY": 130.0,
+            },
         }
     )
     return mission.model_copy(

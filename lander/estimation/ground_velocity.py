@@ -39,9 +39,6 @@ class GroundVelocityWindow:
         self.max_gap_s = max_gap_s
         self._fixes: deque[tuple[float, Vec]] = deque()
 
-    def reset(self) -> None:
-        self._fixes.clear()
-
     def add(self, capture_time_s: float, offset_ned_m: Vec) -> None:
         """A fix that puts the pad ``offset_ned_m`` from the vehicle (pad minus vehicle)."""
         offset = np.asarray(offset_ned_m, np.float64)

@@ -109,8 +109,13 @@ PX4_PARAMS = {
     "PLD_MAX_SRCH": "precland_max_searches",
 }
 # PX4 parameters it reports and takes but does not model, at PX4's defaults
-# (EKF2_EV_CTRL: which external vision EKF2 fuses; 0, none, PX4's default)
-UNMODELLED_PX4_PARAMS = {"PLD_FAPPR_ALT": 0.1, "MPC_JERK_AUTO": 4.0, "EKF2_EV_CTRL": 0.0}
+# (EKF2_EV_CTRL, EKF2_EV_DELAY: which external vision EKF2 fuses, and how old it is, ms)
+UNMODELLED_PX4_PARAMS = {
+    "PLD_FAPPR_ALT": 0.1,
+    "MPC_JERK_AUTO": 4.0,
+    "EKF2_EV_CTRL": 0.0,
+    "EKF2_EV_DELAY": 0.0,
+}
 
 
 class FakePx4:
