@@ -161,7 +161,7 @@ def _velocity_change_mps(pad_velocity_mps: Vec, accel_mps2: Vec, horizon_s: floa
     """How the pad's velocity changes over ``horizon_s`` at ``accel_mps2``.  A braking robot stops,
     it does not reverse: the velocity it will have is at least zero along its motion (the bank's
     constant-acceleration model would carry on)."""
-    dv = horizon_s * np.array([float(accel_mps2[0]), float(accel_mps2[1]), 0.0])
+    dv: Vec = horizon_s * np.array([float(accel_mps2[0]), float(accel_mps2[1]), 0.0])
     vn, ve = float(pad_velocity_mps[0]), float(pad_velocity_mps[1])
     speed = math.hypot(vn, ve)
     if speed > 1e-6:

@@ -34,19 +34,21 @@ Mat = NDArray[np.float64]
 def _white_accel_q(sigma: float, dt: float) -> Mat:
     """(p, v) block of a white acceleration of density σ²."""
     s2 = sigma * sigma
-    return s2 * np.array([[dt**3 / 3.0, dt**2 / 2.0], [dt**2 / 2.0, dt]])
+    block: Mat = np.array([[dt**3 / 3.0, dt**2 / 2.0], [dt**2 / 2.0, dt]])
+    return s2 * block
 
 
 def _white_jerk_q(sigma: float, dt: float) -> Mat:
     """(p, v, a) block of a white jerk of density σ²."""
     g2 = sigma * sigma
-    return g2 * np.array(
+    block: Mat = np.array(
         [
             [dt**5 / 20.0, dt**4 / 8.0, dt**3 / 6.0],
             [dt**4 / 8.0, dt**3 / 3.0, dt**2 / 2.0],
             [dt**3 / 6.0, dt**2 / 2.0, dt],
         ]
     )
+    return g2 * block
 
 
 def _rotation(angle_rad: float) -> NDArray[np.float64]:

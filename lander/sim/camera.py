@@ -109,7 +109,7 @@ class PadRenderer:
     ) -> None:
         self.width = intrinsics.width_px
         self.height = intrinsics.height_px
-        self.k = np.array(
+        self.k: Mat = np.array(
             [
                 [intrinsics.fx_px, 0.0, intrinsics.cx_px],
                 [0.0, intrinsics.fy_px, intrinsics.cy_px],
@@ -164,7 +164,8 @@ class PadRenderer:
         """Image-from-plane homography for a plane with the given origin and axes (x, y in plane)."""
         rot_cam_plane = cam.rot_ned_cam.T @ rot_ned_plane
         t = cam.rot_ned_cam.T @ (origin_ned - cam.position_ned_m)
-        return self.k @ np.column_stack([rot_cam_plane[:, 0], rot_cam_plane[:, 1], t])
+        plane: Mat = np.column_stack([rot_cam_plane[:, 0], rot_cam_plane[:, 1], t])
+        return self.k @ plane
 
     def render(
         self,

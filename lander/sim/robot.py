@@ -54,7 +54,8 @@ class GroundRobot:
         self.time_s += dt_s
 
     def velocity_ne_mps(self) -> Vec:
-        return self.speed_mps * np.array([math.cos(self.heading_rad), math.sin(self.heading_rad)])
+        heading: Vec = np.array([math.cos(self.heading_rad), math.sin(self.heading_rad)])
+        return self.speed_mps * heading
 
     def roof_contains(self, position_ne_m: Vec) -> bool:
         """Whether a point (north, east) lies over the roof's footprint."""

@@ -64,7 +64,8 @@ class World:
             a = dt_s / w.gust_time_constant_s
             self.gust = self.gust * (1.0 - a) + w.gust_mps * math.sqrt(2.0 * a) * self.rng.standard_normal(3)
             self.gust[2] *= 0.3
-        return np.asarray(w.mean_ned_mps) + self.gust
+        mean: Vec = np.asarray(w.mean_ned_mps, dtype=float)
+        return mean + self.gust
 
     def _surface_d_m(self, pos: Vec) -> tuple[float, bool]:
         if self.robot.roof_contains(pos[:2]):
