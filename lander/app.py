@@ -472,7 +472,10 @@ class Flight:
             return None  # handled when the phase ends (ABORT)
         if setpoint is None:
             return None
-        return setpoint if await vehicle.send_setpoint(setpoint) else None
+        sent = setpoint if await vehicle.send_setpoint(setpoint) else None
+        if target is not None:  # delegate mode, before the hand-over: the autopilot's filter settles
+            await vehicle.send_landing_target(target)
+        return sent
 
     async def _finish(self, phase: Phase) -> tuple[str, ExitCode, str]:
         assert self.pipeline is not None

@@ -480,6 +480,13 @@ class DelegateConfig(_Model):
         description="hand over once the pad is this close horizontally on a fresh fix, m: lander "
         "centres first, so the autopilot's approach has little left to do",
     )
+    feed_before_hand_over_s: NonNegFloat = Field(
+        0.0,
+        description="send the targets this long before handing over, while lander still flies, and hand "
+        "over only after that much unbroken feeding, s: ArduPilot's AC_PrecLand acts on a target only "
+        "2 s after it first sees one (its EKF_INIT_TIME_MS), and a robot at 2 m/s leaves the view "
+        "in that time; 0: from the hand-over on",
+    )
     hand_over_height_m: PositiveFloat | None = Field(
         None,
         description="descend in offboard first and hand over at or below this height over the pad, m "

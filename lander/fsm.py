@@ -170,6 +170,7 @@ class Observations:
     sink_speed_mps: float | None = None  # the vehicle's vertical speed, down positive (its estimate)
     climb_remaining_m: float | None = None  # to the climb's target (reacquire, go-around)
     risen_m: float | None = None  # on the roof: climbed since touching down (None: not there)
+    fed_s: float | None = None  # delegate mode: targets sent without a break, before the hand-over
 
 
 class Guards:
@@ -307,7 +308,10 @@ class Guards:
                     obs.height_m is not None and obs.height_m <= d.hand_over_height_m
                 )
                 centred = obs.error_now_m is not None and obs.error_now_m <= d.hand_over_radius_m
-                if centred and low_enough:
+                fed = d.feed_before_hand_over_s <= 0.0 or (
+                    obs.fed_s is not None and obs.fed_s >= d.feed_before_hand_over_s
+                )
+                if centred and low_enough and fed:
                     out.append((Event.HAND_OVER, "over the pad: the autopilot's precision landing takes it"))
                 elif aligned and not low_enough:
                     out.append((Event.ALIGNED, "inside the descent cone"))  # down to the hand-over height

@@ -41,6 +41,10 @@ from lander.telemetry import Command, FlightMode, LandedState, LandingTarget, Se
 
 Vec = NDArray[np.float64]
 
+# Delegate mode, fed before the hand-over: a gap in the targets longer than ArduPilot's
+# EKF_INIT_SENSOR_MIN_UPDATE_MS (500 ms) starts its filter's 2 s settling again, so it starts ours.
+FEED_BREAK_S = 0.5
+
 
 @dataclass(frozen=True, slots=True)
 class TickInputs:
@@ -128,6 +132,9 @@ class LandingPipeline:
         )
         self.target_frame = None if frame == "auto" else TargetFrame(frame)
         self.ground_velocity = GroundVelocityWindow(mission.controller.delegate.velocity_aid_window_s)
+        # delegate mode: since when, and last when, a target went out (feed_before_hand_over_s)
+        self.fed_since_s: float | None = None
+        self.last_fed_s: float | None = None
 
     def _fix_age_s(self, now_s: float) -> float | None:
         return None if self.last_fix_capture_s is None else now_s - self.last_fix_capture_s
@@ -195,6 +202,11 @@ class LandingPipeline:
         target = None
         if command is Command.DELEGATE and est is not None:
             target = self._delegate_target(t, update, est, nav, pos, tel, error)
+        elif self._feeding(update) and est is not None:
+            target = landing_target(
+                t, est.position_ned_m, nav, pos, tel.attitude, self.pad_radius_m, self.target_frame
+            )
+        self._fed_until(t, target)
         record = TickRecord(
             t,
             self.fsm.phase,
@@ -263,6 +275,29 @@ class LandingPipeline:
             offset_gain=d.offset_gain,
             aid=aid,
         )
+
+    def _feeding(self, update: UpdateResult | None) -> bool:
+        """Delegate mode before the hand-over: the pad as a target on each accepted fix, plain (no
+        lead, trim or aid: lander still flies), so the autopilot's own filter has settled on it
+        when it takes over (``controller.delegate.feed_before_hand_over_s``)."""
+        c = self.mission.controller
+        return (
+            c.mode == "delegate"
+            and c.delegate.feed_before_hand_over_s > 0.0
+            and self.fsm.phase in (Phase.TRACK, Phase.DESCEND)
+            and update is not None
+            and update.accepted
+        )
+
+    def _fed_until(self, t: float, target: LandingTarget | None) -> None:
+        """Since when targets have gone out without a break (``FEED_BREAK_S``)."""
+        if target is not None:
+            broken = self.last_fed_s is None or t - self.last_fed_s > FEED_BREAK_S
+            if self.fed_since_s is None or broken:
+                self.fed_since_s = t
+            self.last_fed_s = t
+        elif self.last_fed_s is not None and t - self.last_fed_s > FEED_BREAK_S:
+            self.fed_since_s = None
 
     def _ingest(self, frame: FrameResult | None) -> UpdateResult | None:
         if frame is None or frame.fix is None:
@@ -355,6 +390,7 @@ class LandingPipeline:
             sink_speed_mps=float(vel[2]),
             climb_remaining_m=climb_remaining,
             risen_m=self._risen_m(pos),
+            fed_s=None if self.fed_since_s is None else t - self.fed_since_s,
         )
         return obs, height, err_h, miss
 

@@ -14,6 +14,10 @@ camera:
   source: sim
 controller:
   max_horizontal_speed_mps: 5.0
+  delegate:
+    # AC_PrecLand acts on a target only 2 s after it first sees one (EKF_INIT_TIME_MS): fed while
+    # lander still flies, its filter has settled when LAND takes over (docs/delegate.md)
+    feed_before_hand_over_s: 2.5
 fsm:
   search_altitude_m: 6.0
   geofence_radius_m: 150.0

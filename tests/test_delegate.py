@@ -491,3 +491,29 @@ def test_a_velocity_aid_while_standing_needs_the_stationary_model() -> None:
                 "controller": {**mission.controller.model_dump(), "delegate": {"velocity_aid": "standing"}},
             }
         )
+
+
+def test_targets_fed_before_the_hand_over_go_out_beside_the_setpoints_and_replay(tmp_path: Path) -> None:
+    """``feed_before_hand_over_s``: while lander still flies, each accepted fix sends the plain
+    target beside the setpoint, and the precision landing is asked for only after that long of
+    unbroken feeding; the log replays to the same messages."""
+    delegate = _delegate().controller.delegate.model_copy(update={"feed_before_hand_over_s": 1.5})
+    base = _delegate()
+    mission = base.model_copy(
+        update={"controller": base.controller.model_copy(update={"delegate": delegate})}
+    )
+    path = tmp_path / "fed.mcap"
+    summary, flight = asyncio.run(_fly(mission, path))
+    assert summary.outcome in ("landed", "missed"), summary.lines()
+    assert isinstance(flight.sim, BuiltInAutopilot)
+    fake = flight.sim.fake
+    asked_s = next(t for t, mode, result in fake.stats.mode_requests if mode == "PRECLAND")
+    before = [t for t, _, _ in fake.stats.landing_targets if t < asked_s]
+    assert before and asked_s - before[0] >= 1.5 - 0.1  # fed at least that long first
+    # lander flew meanwhile: setpoints went out between those targets
+    assert [t for t in fake.stats.setpoint_times_s if before[0] < t < asked_s]
+    log = read_log(path)
+    fed = [k for k in log.ticks if k.get("landing_target") and k["phase"] == "track"]
+    assert fed and all(k["setpoint"] is not None for k in fed)
+    report = replay(log)
+    assert report.verdict(0.0) == "exact", report.as_json()

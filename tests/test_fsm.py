@@ -254,3 +254,20 @@ def test_the_pad_counts_as_standing_with_hysteresis_kept_across_phases() -> None
     verdicts += [guards.pad_standing(p) for p in (0.6, 0.49, 0.7)]
     assert verdicts == [False, False, True, True, True, False, False]
     assert guards.pad_standing(0.95) and not guards.pad_standing(None)  # no stationary model: never
+
+
+def test_a_hand_over_waits_for_the_targets_fed_before_it() -> None:
+    """With ``controller.delegate.feed_before_hand_over_s``, centred over the pad on a fresh fix is
+    not enough: the autopilot's filter must have had that long of targets (ArduPilot acts on one
+    only after 2 s)."""
+    m = MissionConfig.model_validate(
+        {"controller": {"mode": "delegate", "delegate": {"feed_before_hand_over_s": 2.5}}}
+    )
+    sm = _machine(Phase.TRACK, m)
+    assert sm.step(_obs(0.0, fed_s=None)) is None
+    assert sm.step(_obs(0.1, fed_s=2.4)) is None
+    tr = sm.step(_obs(0.2, fed_s=2.5))
+    assert tr is not None and tr.event is Event.HAND_OVER and tr.target is Phase.DELEGATED
+    # without it, as before: the first centred, fresh tick hands over
+    tr = _machine(Phase.TRACK, _delegate_mission()).step(_obs(0.0, fed_s=None))
+    assert tr is not None and tr.event is Event.HAND_OVER
