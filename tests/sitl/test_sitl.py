@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import time
+from datetime import datetime
 from pathlib import Path
 from typing import Any
 
@@ -180,6 +181,26 @@ def test_ardupilot_precision_landing_fed_by_lander_lands_on_a_stationary_pad(
     _delegated(summary, tmp_path)
     _landed_on_the_pad(summary, tmp_path)
     assert "Frame not supported" not in (tmp_path / "sitl" / "autopilot.log").read_text(errors="replace")
+
+
+def test_ardupilot_precision_landing_fed_before_the_hand_over_lands_on_a_robot_at_two_metres_per_second(
+    ardupilot: SitlInstall, tmp_path: Path
+) -> None:
+    """AC_PrecLand acts on a target 2 s after it first sees one: handed over unfed, it lost a 2 m/s
+    robot every time (0/10, 12.4-14.2 m off); fed 2.5 s while lander still flies, it lands it."""
+    summary = fly(
+        ardupilot,
+        ARDUPILOT_MISSION,
+        tmp_path,
+        {"controller.mode": "delegate", "sim.ugv.speed_mps": 2.0},
+        params={"PLND_ENABLED": 1, "PLND_TYPE": 1, "PLND_OPTIONS": 1},
+    )
+    why = _delegated(summary, tmp_path)
+    # one flight against the judge's radius: 0.027-0.106 m off over 10 flights (docs/results.md)
+    _landed_on_the_pad(summary, tmp_path, bound_m=0.20)
+    log = [json.loads(line) for line in (tmp_path / "lander.log").read_text().splitlines() if line[:1] == "{"]
+    at = {e["target"]: datetime.fromisoformat(e["timestamp"]) for e in log if e.get("event") == "transition"}
+    assert (at["delegated"] - at["track"]).total_seconds() >= 2.5, why  # fed that long first
 
 
 def test_ardupilot_refuses_delegate_mode_without_precision_landing(
