@@ -133,7 +133,7 @@ class LandingPipeline:
         self.target_frame = None if frame == "auto" else TargetFrame(frame)
         self.ground_velocity = GroundVelocityWindow(mission.controller.delegate.velocity_aid_window_s)
         # delegate mode: since when, and last when, a target went out (feed_before_hand_over_s)
-        self.fed_since_s: float | None = None
+        self.fed_since_s = 0.0
         self.last_fed_s: float | None = None
 
     def _fix_age_s(self, now_s: float) -> float | None:
@@ -290,14 +290,17 @@ class LandingPipeline:
         )
 
     def _fed_until(self, t: float, target: LandingTarget | None) -> None:
-        """Since when targets have gone out without a break (``FEED_BREAK_S``)."""
-        if target is not None:
-            broken = self.last_fed_s is None or t - self.last_fed_s > FEED_BREAK_S
-            if self.fed_since_s is None or broken:
-                self.fed_since_s = t
-            self.last_fed_s = t
-        elif self.last_fed_s is not None and t - self.last_fed_s > FEED_BREAK_S:
-            self.fed_since_s = None
+        if target is None:
+            return
+        if self._fed_s(t) is None:  # the first target, or the first after a break
+            self.fed_since_s = t
+        self.last_fed_s = t
+
+    def _fed_s(self, t: float) -> float | None:
+        """How long targets have gone out without a break (``FEED_BREAK_S``); None: not now."""
+        if self.last_fed_s is None or t - self.last_fed_s > FEED_BREAK_S:
+            return None
+        return t - self.fed_since_s
 
     def _ingest(self, frame: FrameResult | None) -> UpdateResult | None:
         if frame is None or frame.fix is None:
@@ -390,7 +393,7 @@ class LandingPipeline:
             sink_speed_mps=float(vel[2]),
             climb_remaining_m=climb_remaining,
             risen_m=self._risen_m(pos),
-            fed_s=None if self.fed_since_s is None else t - self.fed_since_s,
+            fed_s=self._fed_s(t),
         )
         return obs, height, err_h, miss
 
