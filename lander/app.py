@@ -45,6 +45,7 @@ from lander.sim.harness import SimHarness
 from lander.summary import FlightSummary
 from lander.telemetry import Command, LandedState, LandingTarget, Setpoint
 from lander.vehicle.base import ParamsNotSet, Vehicle, VehicleError, VehicleFailure
+from lander.vehicle.pad_reference import PadReferenceSwitch
 
 log = structlog.get_logger("lander.fly")
 
@@ -134,6 +135,7 @@ class Flight:
         self._handed_over_to: str | None = None  # the autopilot mode a stop handed over to
         self._delegated = False  # delegate mode: the precision landing was handed over
         self._params_to_restore: dict[str, float] = {}  # the autopilot's own, while lander's are set
+        self.pad_reference = PadReferenceSwitch(self.vehicle)  # delegate mode: GNSS position off on the pad
         self._perception: Perception | None = None
 
     # ------------------------------------------------------------------ run
@@ -399,6 +401,7 @@ class Flight:
                 if self._cpu_first_tick_s is None:
                     self._cpu_first_tick_s = self._cpu_last_tick_s
                 sent = await self._act(out.command, out.setpoint, out.landing_target)
+                self.pad_reference.follow(out.pad_reference)
                 sent_s = self.clock.now_s()
                 last_sent_s = sent_s  # the deadline runs from the last tick, sent or not
                 if sent is not None:
@@ -612,6 +615,8 @@ class Flight:
     async def _teardown(self) -> None:
         if self.capture is not None:
             await asyncio.to_thread(self.capture.stop)
+        # the GNSS position the pad reference took goes back first, with lander's parameters
+        self._params_to_restore = {**(await self.pad_reference.close()), **self._params_to_restore}
         await self._restore_autopilot_params()
         await self.vehicle.close()
         if self.sim is not None:
@@ -648,6 +653,7 @@ class Flight:
             rel_speed = (td.horizontal_speed_mps, td.vertical_speed_mps)
         use = self.sim.camera_use() if self.sim is not None else None
         aids_sent, aid_age_s = self.vehicle.velocity_aid_age_s
+        positions_sent, position_age_s = self.vehicle.position_aid_age_s
         tel = self.vehicle.telemetry()
         gaps = np.diff(self._send_times_s) if len(self._send_times_s) > 1 else np.array([])
         rate = None
@@ -694,6 +700,9 @@ class Flight:
             landing_targets_sent=self.vehicle.landing_targets_sent,
             velocity_aids_sent=aids_sent,
             velocity_aid_age_s=aid_age_s,
+            position_aids_sent=positions_sent,
+            position_aid_age_s=position_age_s,
+            pad_reference_switches=list(self.pad_reference.switches),
         )
 
 

@@ -538,6 +538,42 @@ class DelegateConfig(_Model):
     velocity_aid_max_height_m: PositiveFloat = Field(
         2.5, description="no velocity aid from higher over the pad than this, m"
     )
+    position_aid: Literal["off", "standing", "always"] = Field(
+        "off",
+        description="also send the autopilot the vehicle's position over the pad from each accepted "
+        "fix, for its estimator to fuse as external vision position (PX4: ODOMETRY, LOCAL_NED, in a "
+        "frame pinned where the pad lay at the first aid; needs EKF2_EV_CTRL 1 and EKF2_EV_DELAY, "
+        "docs/delegate.md): standing, while the estimator's stationary model judges the pad standing; "
+        "always, on every fix (a pad that never moves: over a moving one it would carry the vehicle's "
+        "estimate along with the robot)",
+    )
+    position_aid_min_sd_m: Annotated[float, Field(gt=0.0, le=2.0, allow_inf_nan=False)] = Field(
+        0.02, description="the position aid's horizontal standard deviation is sent as at least this, m"
+    )
+    position_aid_sd_per_height: NonNegFloat = Field(
+        0.02,
+        description="and as at least this times the height over the pad, m per m: the offsets are "
+        "tilted into NED with the autopilot's attitude, whose error moves them by the height times it "
+        "(PX4 SIH: about 1 degree, 0.017 m per m)",
+    )
+    position_aid_max_height_m: PositiveFloat = Field(
+        7.0, description="no position aid from higher over the pad than this, m"
+    )
+    pad_reference_after_s: NonNegFloat | None = Field(
+        None,
+        description="navigate on the pad: once position aids have gone out this long without a break "
+        "while the autopilot lands, stop its estimator's GNSS position fusion (PX4: EKF2_GPS_CTRL bit 0 "
+        "cleared; its GNSS velocity and height stay), so its position follows the camera; set back "
+        "when the landing ends, is left, or the aids stop while it is still high (docs/delegate.md). "
+        "Needs position_aid; null: GNSS keeps the position",
+    )
+    pad_reference_release_height_m: PositiveFloat = Field(
+        1.0,
+        description="aids that stop (the pad lost, or no longer standing) above this height over the "
+        "pad give the GNSS position back at once; below it the reference is kept to the ground: the "
+        "camera loses the pad 0.3-0.5 m up on every landing, and a GNSS reset there would move the "
+        "estimate, and the vehicle with it, by the GNSS error just before contact, m",
+    )
     autopilot_params: dict[str, float] = Field(
         default_factory=dict,
         description="autopilot parameters lander sets before take-off in delegate mode, and sets back "
@@ -1182,6 +1218,12 @@ class SimConfig(_Model):
         description="internal: `lander fly` starts the fake autopilot in-process; external: it flies "
         "the autopilot at connection.url and only the robot and the camera are simulated",
     )
+    sitl_boot_params: dict[str, float] = Field(
+        default_factory=dict,
+        description="with vehicle external: the parameters lander's SITL harness (lander.sim.sitl, "
+        "make sitl-test, bench/) boots the autopilot's SITL with, for those only read at boot (PX4: "
+        "EKF2_DELAY_MAX, the estimator's fusion horizon); ignored by `lander fly`",
+    )
     landed_radius_m: PositiveFloat = Field(
         0.20, description="the judge counts a touchdown as landed within this of the pad's centre, m"
     )
@@ -1314,6 +1356,19 @@ class MissionConfig(_Model):
                 "controller.delegate.velocity_aid is standing, but estimator.models has no stationary "
                 "model to judge the pad standing: add stationary to it, or use always for a pad that "
                 "never moves"
+            )
+        d = self.controller.delegate
+        if d.position_aid == "standing" and MotionModel.STATIONARY not in self.estimator.models:
+            raise ValueError(
+                "controller.delegate.position_aid is standing, but estimator.models has no stationary "
+                "model to judge the pad standing: add stationary to it, or use always for a pad that "
+                "never moves"
+            )
+        if d.pad_reference_after_s is not None and d.position_aid == "off":
+            raise ValueError(
+                "controller.delegate.pad_reference_after_s needs controller.delegate.position_aid: "
+                "without the camera's position the autopilot's estimator would have none once GNSS "
+                "position is off"
             )
         return self
 

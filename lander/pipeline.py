@@ -16,7 +16,14 @@ from lander.config import AbortAction, MissionConfig, MotionModel
 from lander.control import make_controller
 from lander.control.base import Controller, ControlOutput, PhaseTargets, TargetKind, VehicleState
 from lander.control.contact import ContactDetector, OnTheRoof
-from lander.control.delegate import OffsetTrim, landing_target, velocity_aid
+from lander.control.delegate import (
+    OffsetTrim,
+    PadReference,
+    UnbrokenRun,
+    landing_target,
+    position_aid,
+    velocity_aid,
+)
 from lander.control.landing import (
     DescentGate,
     along_track_accel_mps2,
@@ -84,6 +91,9 @@ class TickOutput:
     transition: Transition | None
     record: TickRecord
     landing_target: LandingTarget | None = None  # delegate mode: the message to send this tick
+    # delegate mode: the autopilot's estimator navigates on the pad, GNSS position off
+    # (controller.delegate.pad_reference_after_s)
+    pad_reference: bool = False
 
 
 def _finite(values: tuple[float, ...]) -> bool:
@@ -132,9 +142,16 @@ class LandingPipeline:
         )
         self.target_frame = None if frame == "auto" else TargetFrame(frame)
         self.ground_velocity = GroundVelocityWindow(mission.controller.delegate.velocity_aid_window_s)
-        # delegate mode: since when, and last when, a target went out (feed_before_hand_over_s)
-        self.fed_since_s = 0.0
-        self.last_fed_s: float | None = None
+        # delegate mode: how long targets have gone out (feed_before_hand_over_s)
+        self.fed = UnbrokenRun(FEED_BREAK_S)
+        # the position aid: the last accepted fix's offset (capture time, pad minus vehicle, NED),
+        # the frame it is sent in (pinned at the first), and whether the pad is the reference
+        self.last_fix_offset: tuple[float, Vec] | None = None
+        self.aid_anchor_ned_m: Vec | None = None
+        d = mission.controller.delegate
+        self.pad_reference = PadReference(
+            d.pad_reference_after_s, d.pad_reference_release_height_m, FEED_BREAK_S
+        )
 
     def _fix_age_s(self, now_s: float) -> float | None:
         return None if self.last_fix_capture_s is None else now_s - self.last_fix_capture_s
@@ -206,7 +223,16 @@ class LandingPipeline:
             target = landing_target(
                 t, est.position_ned_m, nav, pos, tel.attitude, self.pad_radius_m, self.target_frame
             )
-        self._fed_until(t, target)
+        if target is not None:
+            self.fed.mark(t)
+        phase = self.fsm.phase
+        pad_reference = self.pad_reference.update(
+            t,
+            target is not None and target.position_aid is not None,
+            landing=phase is Phase.DELEGATED,
+            settling=self.delegated and phase in (Phase.TOUCHDOWN, Phase.DISARM),
+            height_m=height,
+        )
         record = TickRecord(
             t,
             self.fsm.phase,
@@ -225,7 +251,7 @@ class LandingPipeline:
             else None,
             (float(self.trim.trim_ne_m[0]), float(self.trim.trim_ne_m[1])) if target is not None else None,
         )
-        return TickOutput(t, setpoint, command, self.fsm.phase, transition, record, target)
+        return TickOutput(t, setpoint, command, self.fsm.phase, transition, record, target, pad_reference)
 
     def _delegate_target(
         self,
@@ -264,6 +290,21 @@ class LandingPipeline:
                 d.velocity_aid_sd_per_height_per_s,
                 d.velocity_aid_max_height_m,
             )
+        position = None
+        if self.last_fix_offset is not None and (
+            d.position_aid == "always" or (d.position_aid == "standing" and self.pad_standing)
+        ):
+            if self.aid_anchor_ned_m is None:  # where the pad lies in the autopilot's frame now
+                self.aid_anchor_ned_m = pos + (np.asarray(pad_ned, np.float64) - nav)
+            capture_s, offset = self.last_fix_offset
+            position = position_aid(
+                capture_s,
+                offset,
+                self.aid_anchor_ned_m,
+                d.position_aid_min_sd_m,
+                d.position_aid_sd_per_height,
+                d.position_aid_max_height_m,
+            )
         return landing_target(
             t,
             pad_ned,
@@ -274,6 +315,7 @@ class LandingPipeline:
             self.target_frame,
             offset_gain=d.offset_gain,
             aid=aid,
+            position=position,
         )
 
     def _feeding(self, update: UpdateResult | None) -> bool:
@@ -288,19 +330,6 @@ class LandingPipeline:
             and update is not None
             and update.accepted
         )
-
-    def _fed_until(self, t: float, target: LandingTarget | None) -> None:
-        if target is None:
-            return
-        if self._fed_s(t) is None:  # the first target, or the first after a break
-            self.fed_since_s = t
-        self.last_fed_s = t
-
-    def _fed_s(self, t: float) -> float | None:
-        """How long targets have gone out without a break (``FEED_BREAK_S``); None: not now."""
-        if self.last_fed_s is None or t - self.last_fed_s > FEED_BREAK_S:
-            return None
-        return t - self.fed_since_s
 
     def _ingest(self, frame: FrameResult | None) -> UpdateResult | None:
         if frame is None or frame.fix is None:
@@ -321,6 +350,7 @@ class LandingPipeline:
         )
         if result.accepted:
             self.ground_velocity.add(fix.capture_time_s, fix.offset_ned_m)
+            self.last_fix_offset = (fix.capture_time_s, np.asarray(fix.offset_ned_m, np.float64))
             self.last_fix_capture_s = fix.capture_time_s
             self.last_fix_ned_m = pad_ned
             if self.first_detection_s is None:
@@ -393,7 +423,7 @@ class LandingPipeline:
             sink_speed_mps=float(vel[2]),
             climb_remaining_m=climb_remaining,
             risen_m=self._risen_m(pos),
-            fed_s=self._fed_s(t),
+            fed_s=self.fed.duration_s(t),
         )
         return obs, height, err_h, miss
 

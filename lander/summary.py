@@ -81,6 +81,11 @@ class FlightSummary:
     landing_targets_sent: int = 0  # delegate mode: LANDING_TARGET messages to the autopilot
     velocity_aids_sent: int = 0  # delegate mode: ODOMETRY beside them (controller.delegate.velocity_aid)
     velocity_aid_age_s: float | None = None  # their median age when sent: PX4's EKF2_EV_DELAY
+    position_aids_sent: int = 0  # delegate mode: ODOMETRY positions (controller.delegate.position_aid)
+    position_aid_age_s: float | None = None  # their median age when sent: PX4's EKF2_EV_DELAY
+    # delegate mode: the autopilot's GNSS position fusion switched off (the pad its reference) and
+    # back on, each (on, taken) (controller.delegate.pad_reference_after_s)
+    pad_reference_switches: list[tuple[bool, bool]] = field(default_factory=list)
 
     def as_json(self) -> dict[str, Any]:
         return {k: v for k, v in self.__dict__.items()}
@@ -158,7 +163,16 @@ class FlightSummary:
                     f", {self.velocity_aids_sent} velocity aids {age_s:.3f} s old when sent "
                     f"(PX4 stamps them on arrival: EKF2_EV_DELAY {age_s * 1e3:.0f})"
                 )
+            if self.position_aids_sent and self.position_aid_age_s is not None:
+                age_s = self.position_aid_age_s
+                link += (
+                    f", {self.position_aids_sent} position aids {age_s:.3f} s old when sent "
+                    f"(EKF2_EV_DELAY {age_s * 1e3:.0f})"
+                )
             out.append(link)
+        for on, taken in self.pad_reference_switches:
+            what = "off: navigating on the pad" if on else "back on"
+            out.append(f"  the autopilot's GNSS position {what}" + ("" if taken else " REFUSED"))
         if self.frame_to_setpoint_p95_s is not None:
             latency_ms = self.frame_to_setpoint_p95_s * 1e3
             line = f"  a frame reached the autopilot as a setpoint in {latency_ms:.1f} ms (p95"

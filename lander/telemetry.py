@@ -82,6 +82,18 @@ class VelocityAid:
 
 
 @dataclass(frozen=True, slots=True)
+class PositionAid:
+    """The vehicle's position over a standing pad, seen by the camera, for the autopilot's estimator
+    to fuse (PX4: ODOMETRY position, LOCAL_NED; docs/delegate.md).  In a frame pinned where the pad
+    lay in the autopilot's frame at the first aid: the estimator fits its offset from its own while
+    GNSS holds the position, and follows it once GNSS lets go (``pad_reference_after_s``)."""
+
+    time_s: float  # the fix's capture, on lander's clock
+    position_ned_m: tuple[float, float, float]
+    sd_m: float  # horizontal; the vertical is not for fusing (sent as unknown)
+
+
+@dataclass(frozen=True, slots=True)
 class LandingTarget:
     """The pad as delegate mode tells the autopilot, every form of it: the adapter puts the one
     its autopilot takes (``frame``) on the wire.  Stamped with the tick's time on lander's clock."""
@@ -95,6 +107,7 @@ class LandingTarget:
     size_rad: float  # the pad's angular size
     frame: TargetFrame | None  # None: the one the autopilot takes (its profile says)
     velocity_aid: VelocityAid | None = None  # sent beside it (controller.delegate.velocity_aid)
+    position_aid: PositionAid | None = None  # and in the same message (controller.delegate.position_aid)
 
 
 @dataclass(frozen=True, slots=True)

@@ -517,3 +517,225 @@ def test_targets_fed_before_the_hand_over_go_out_beside_the_setpoints_and_replay
     assert fed and all(k["setpoint"] is not None for k in fed)
     report = replay(log)
     assert report.verdict(0.0) == "exact", report.as_json()
+
+
+def _with_position_aid(mission: MissionConfig, after_s: float | None = 0.5) -> MissionConfig:
+    delegate = mission.controller.delegate.model_copy(
+        update={
+            "position_aid": "always",
+            "pad_reference_after_s": after_s,
+            "autopilot_params": {
+                **mission.controller.delegate.autopilot_params,
+                "EKF2_EV_CTRL": 1.0,
+                "EKF2_EV_DELAY": 60.0,
+            },
+        }
+    )
+    return mission.model_copy(
+        update={"controller": mission.controller.model_copy(update={"delegate": delegate})}
+    )
+
+
+def _gnss_sets(fake: Any) -> list[tuple[float, float]]:
+    return [
+        (t, value) for t, name, value, taken in fake.stats.param_sets if name == "EKF2_GPS_CTRL" and taken
+    ]
+
+
+def test_the_position_aid_places_the_vehicle_over_the_pad_and_the_pad_becomes_the_reference(
+    tmp_path: Path,
+) -> None:
+    """``position_aid`` sends, beside each target, the vehicle's position from the fix (ODOMETRY,
+    LOCAL_NED) in a frame pinned at the first: against the truth it moves as the vehicle moves over
+    the pad.  ``pad_reference_after_s`` clears EKF2_GPS_CTRL's position bit once the aids have run
+    that long while delegated, and the flight's end sets it back; the log replays exactly."""
+    mission = _with_position_aid(_delegate())
+    path = tmp_path / "position.mcap"
+    summary, flight = asyncio.run(_fly(mission, path))
+    assert summary.outcome in ("landed", "missed"), summary.lines()
+    assert isinstance(flight.sim, BuiltInAutopilot)
+    fake = flight.sim.fake
+    log = read_log(path)
+    sent = [k for k in log.ticks if k.get("landing_target") and k["landing_target"]["position_aid"]]
+    assert len(sent) > 10 and summary.position_aids_sent == len(sent)
+    positioned = [o for o in fake.stats.odometry if o[5] == 1]  # MAV_FRAME_LOCAL_NED, as PX4 takes it
+    assert len(positioned) == len(sent)
+    d = mission.controller.delegate
+    for k in sent:
+        aid = k["landing_target"]["position_aid"]
+        height_m = k["landing_target"]["offset_frd_m"][2]
+        assert aid["sd_m"] >= d.position_aid_min_sd_m
+        assert aid["sd_m"] == pytest.approx(
+            max(d.position_aid_min_sd_m, d.position_aid_sd_per_height * height_m), rel=0.3
+        )
+    assert positioned[0][9] == pytest.approx(sent[0]["landing_target"]["position_aid"]["sd_m"] ** 2, rel=1e-4)
+    # against the truth: the aid less the vehicle's true place over the pad is the frame's pin
+    truth_at = {m[0]: m[2]["pose"]["position"] for m in log.messages["/truth/uav"]}
+    pad_at = {m[0]: m[2]["pose"]["position"] for m in log.messages["/truth/ugv"]}
+    tick_log_s = {m[2]["seq"]: m[0] for m in log.messages["/tick"]}
+    pins = []
+    for k in sent:
+        at = tick_log_s[k["seq"]]
+        if at in truth_at and at in pad_at:
+            q, p = truth_at[at], pad_at[at]
+            aid = k["landing_target"]["position_aid"]["position_ned_m"]
+            pins.append((aid[0] - (q["x"] - p["x"]), aid[1] - (q["y"] - p["y"])))
+    assert len(pins) > 10
+    assert float(np.max(np.std(np.array(pins), axis=0))) < 0.05  # the fix's noise and latency
+    # GNSS position off once the aids had run 0.5 s while delegated; back as it was at the end
+    asked_s = next(t for t, mode, result in fake.stats.mode_requests if mode == "PRECLAND")
+    sets = _gnss_sets(fake)
+    assert [v for _, v in sets] == [6.0, 7.0], fake.stats.param_sets
+    first_aid_s = min(o[0] for o in positioned)
+    assert sets[0][0] >= max(asked_s, first_aid_s) + 0.5 - 0.1
+    assert fake.px4.params()["EKF2_GPS_CTRL"] == 7.0
+    assert summary.pad_reference_switches == [(True, True), (False, True)]  # back on once disarmed
+    assert "navigating on the pad" in "\n".join(summary.lines())
+    on = [k for k in log.ticks if k.get("pad_reference")]
+    assert on and all(k["phase"] in ("delegated", "touchdown", "disarm", "done") for k in on)
+    report = replay(log)
+    assert report.verdict(0.0) == "exact", report.as_json()
+
+
+def test_a_pilot_taking_over_while_the_pad_is_the_reference_gets_gnss_back() -> None:
+    mission = _short(_with_position_aid(_delegate(), after_s=0.3))
+
+    async def go() -> tuple[FlightSummary, Any]:
+        flight = build_flight(mission)
+
+        async def take_over_on_the_pad() -> None:
+            while not flight.pad_reference.restore:  # noqa: ASYNC110
+                await asyncio.sleep(0.02)  # polled: nothing announces the switch
+            assert isinstance(flight.sim, BuiltInAutopilot)
+            with flight.sim.fake.lock:
+                flight.sim.fake.px4.inject_pilot_takeover()
+
+        pilot = asyncio.create_task(take_over_on_the_pad())
+        try:
+            return await asyncio.wait_for(flight.run(), 150.0), flight
+        finally:
+            pilot.cancel()
+
+    summary, flight = asyncio.run(go())
+    assert summary.outcome == "released", summary.lines()
+    fake = flight.sim.fake
+    sets = _gnss_sets(fake)
+    assert [v for _, v in sets] == [6.0, 7.0], fake.stats.param_sets
+    announced_s = next(t for t, mode in fake.stats.mode_announced if mode == "POSCTL")
+    assert sets[1][0] > announced_s  # given back after the pilot took it, not left off
+    assert summary.pad_reference_switches == [(True, True), (False, True)]
+    targets_s = [t for t, _, _ in fake.stats.landing_targets]
+    assert not [t for t in targets_s if t > announced_s + 1.0 / mission.camera.frame_rate_hz + 0.05]
+
+
+def test_the_pad_becomes_the_reference_after_unbroken_aids_and_lets_go_only_high_up() -> None:
+    from lander.control.delegate import PadReference
+
+    ref = PadReference(after_s=0.5, release_height_m=1.0, break_s=0.5)
+    t = 0.0
+    for _ in range(10):  # lander still flies: not the autopilot's landing yet
+        assert not ref.update(t, False, landing=False, settling=False, height_m=4.0)
+        t += 0.1
+    states = []
+    for _ in range(8):
+        states.append(ref.update(t, True, landing=True, settling=False, height_m=4.0))
+        t += 0.1
+    assert states.index(True) in (5, 6) and all(states[states.index(True) :])
+    # the aids stop high up: GNSS back once the break is longer than 0.5 s
+    lost = [ref.update(t + 0.1 * i, False, landing=True, settling=False, height_m=None) for i in range(1, 8)]
+    assert lost[:3] == [True] * 3 and not lost[-1]  # the last aid was 0.1 s before the first of these
+    # on again, then the pad lost low down (as on every landing): kept to the ground and the disarm
+    t += 1.0
+    for _ in range(8):
+        ref.update(t, True, landing=True, settling=False, height_m=0.5)
+        t += 0.1
+    assert ref.on
+    assert all(ref.update(t + 0.1 * i, False, landing=True, settling=False, height_m=None) for i in range(20))
+    assert ref.update(t + 3.0, False, landing=False, settling=True, height_m=None)
+    assert not ref.update(t + 3.1, False, landing=False, settling=False, height_m=None)  # done
+    assert not PadReference(None, 1.0, 0.5).update(0.0, True, landing=True, settling=False, height_m=2.0)
+
+
+def test_the_pad_as_reference_needs_the_position_aid() -> None:
+    mission = _delegate()
+    with pytest.raises(ValueError, match=r"needs controller\.delegate\.position_aid"):
+        MissionConfig.model_validate(
+            {
+                **mission.model_dump(),
+                "controller": {**mission.controller.model_dump(), "delegate": {"pad_reference_after_s": 0.5}},
+            }
+        )
+    with pytest.raises(ValueError, match="no stationary model"):
+        MissionConfig.model_validate(
+            {
+                **mission.model_dump(),
+                "controller": {**mission.controller.model_dump(), "delegate": {"position_aid": "standing"}},
+            }
+        )
+
+
+def test_an_autopilot_that_does_not_offer_it_keeps_gnss_and_is_asked_once() -> None:
+    from lander.vehicle.base import VehicleError, VehicleFailure
+    from lander.vehicle.pad_reference import PadReferenceSwitch
+
+    class NoGnssSwitch:
+        def __init__(self) -> None:
+            self.asked = 0
+            self.sets: list[dict[str, float]] = []
+
+        async def stop_gnss_position(self) -> dict[str, float]:
+            self.asked += 1
+            raise VehicleError(VehicleFailure.NOT_READY, "ardupilot: not offered")
+
+        async def set_params(self, values: dict[str, float]) -> dict[str, float]:
+            self.sets.append(dict(values))
+            return {}
+
+    async def go() -> tuple[NoGnssSwitch, PadReferenceSwitch, dict[str, float]]:
+        vehicle = NoGnssSwitch()
+        switch = PadReferenceSwitch(vehicle)  # type: ignore[arg-type]
+        for wanted in (True, False, True, True, False):
+            switch.follow(wanted)
+            await asyncio.sleep(0)
+        return vehicle, switch, await switch.close()
+
+    vehicle, switch, left = asyncio.run(go())
+    assert vehicle.asked == 1 and not vehicle.sets and not left
+    assert switch.switches == [(True, False)]
+
+
+def _standing_aid(name: str) -> MissionConfig:
+    from lander.config import MotionModel
+
+    mission = _delegate(name)
+    delegate = mission.controller.delegate.model_copy(
+        update={"position_aid": "standing", "pad_reference_after_s": 0.5}
+    )
+    estimator = mission.estimator.model_copy(update={"models": [MotionModel.STATIONARY, MotionModel.SINGER]})
+    return mission.model_copy(
+        update={
+            "estimator": estimator,
+            "controller": mission.controller.model_copy(update={"delegate": delegate}),
+        }
+    )
+
+
+def test_a_standing_position_aid_goes_out_over_a_pad_at_rest_and_never_over_a_moving_robot() -> None:
+    """``position_aid: standing``: aids and the pad as the reference only while the stationary
+    model judges the pad standing; over a robot driving at 1 m/s neither, and GNSS keeps its
+    position (the fake's lockstep stand-in; what EKF2 does with them is the SITL's)."""
+    counts: dict[str, list[int]] = {}
+    for name in ("sim-stationary.yaml", "sim-moving-1ms.yaml"):
+        seen = counts.setdefault(name, [0, 0])
+
+        def watch(inputs: Any, out: Any, world: Any, seen: list[int] = seen) -> None:
+            if out.landing_target is not None and out.landing_target.position_aid is not None:
+                seen[0] += 1
+            seen[1] += bool(out.pad_reference)
+
+        result = run_landing(_standing_aid(name), seed=1, on_tick=watch)
+        # the stand-in trails a 1 m/s target as PX4 does (0/10 on SITL) and times out: not asked here
+        assert name != "sim-stationary.yaml" or result.outcome in ("landed", "missed")
+    aids, on_ticks = counts["sim-stationary.yaml"]
+    assert aids > 20 and on_ticks > 20
+    assert counts["sim-moving-1ms.yaml"] == [0, 0]

@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 from lander.control.pid import limit_norm
 from lander.estimation.ground_velocity import GroundVelocity
 from lander.frames import Attitude, rot_from_rpy
-from lander.telemetry import LandingTarget, TargetFrame, VelocityAid
+from lander.telemetry import LandingTarget, PositionAid, TargetFrame, VelocityAid
 
 Vec = NDArray[np.float64]
 
@@ -96,6 +96,87 @@ def velocity_aid(
     return VelocityAid(ground.time_s, (float(frd[0]), float(frd[1]), float(frd[2])), sd_mps)
 
 
+class UnbrokenRun:
+    """How long something has happened on every tick it should without a gap over ``break_s``: the
+    targets fed before a hand-over, the position aids before the pad becomes the reference."""
+
+    def __init__(self, break_s: float) -> None:
+        self.break_s = break_s
+        self.since_s = 0.0
+        self.last_s: float | None = None
+
+    def mark(self, time_s: float) -> None:
+        if self.duration_s(time_s) is None:  # the first, or the first after a break
+            self.since_s = time_s
+        self.last_s = time_s
+
+    def duration_s(self, time_s: float) -> float | None:
+        """How long it has run without a break; None: not now."""
+        if self.last_s is None or time_s - self.last_s > self.break_s:
+            return None
+        return time_s - self.since_s
+
+
+class PadReference:
+    """Whether the autopilot's estimator should navigate on the pad (GNSS position fusion off) this
+    tick (``controller.delegate.pad_reference_after_s``).
+
+    On once position aids have gone out ``after_s`` without a break while the autopilot lands
+    (``landing``); kept through contact and disarming (``settling``); off when the landing is left
+    for anything else, or when the aids stop while the vehicle is still over
+    ``release_height_m``: the estimator must have GNSS back before it coasts far.  Lower than that
+    the reference stays to the ground, because the camera loses the pad 0.3-0.5 m up on every
+    landing, and a GNSS reset there would move the estimate (and the vehicle) just before contact."""
+
+    def __init__(self, after_s: float | None, release_height_m: float, break_s: float) -> None:
+        self.after_s = after_s
+        self.release_height_m = release_height_m
+        self.aids = UnbrokenRun(break_s)
+        self.on = False
+        self.height_m: float | None = None  # over the pad, the last known
+
+    def update(
+        self, time_s: float, aided: bool, landing: bool, settling: bool, height_m: float | None
+    ) -> bool:
+        if self.after_s is None:
+            return False
+        if aided:
+            self.aids.mark(time_s)
+        if height_m is not None and math.isfinite(height_m):
+            self.height_m = height_m
+        aided_s = self.aids.duration_s(time_s)
+        if not (landing or settling):
+            self.on = False
+        elif not self.on:
+            self.on = landing and aided_s is not None and aided_s >= self.after_s
+        elif aided_s is None and landing and (self.height_m is None or self.height_m > self.release_height_m):
+            self.on = False
+        return self.on
+
+
+def position_aid(
+    capture_time_s: float,
+    offset_ned_m: Vec,
+    anchor_ned_m: Vec,
+    min_sd_m: float,
+    sd_per_height: float,
+    max_height_m: float,
+) -> PositionAid | None:
+    """The vehicle's position from one fix that puts the pad ``offset_ned_m`` from it (pad minus
+    vehicle, NED, tilted with the autopilot's attitude), in the frame pinned at ``anchor_ned_m``
+    (where the pad lay in the autopilot's frame at the first aid).  Its uncertainty grows with the
+    height, by the attitude's error.  None above ``max_height_m`` or when not finite."""
+    offset = np.asarray(offset_ned_m, np.float64)
+    height_m = float(offset[2])
+    if not (0.0 < height_m <= max_height_m):
+        return None
+    position = np.asarray(anchor_ned_m, np.float64) - offset
+    sd_m = max(min_sd_m, sd_per_height * height_m)
+    if not (np.all(np.isfinite(position)) and math.isfinite(sd_m)):
+        return None
+    return PositionAid(capture_time_s, (float(position[0]), float(position[1]), float(position[2])), sd_m)
+
+
 def landing_target(
     time_s: float,
     pad_ned_m: Vec,
@@ -106,6 +187,7 @@ def landing_target(
     frame: TargetFrame | None,
     offset_gain: float = 1.0,
     aid: VelocityAid | None = None,
+    position: PositionAid | None = None,
 ) -> LandingTarget | None:
     """The pad as a landing target; None when any of it would not be finite (never send NaN).
 
@@ -135,4 +217,5 @@ def landing_target(
         size_rad=2.0 * math.atan2(pad_radius_m, distance_m),
         frame=frame,
         velocity_aid=aid,
+        position_aid=position,
     )

@@ -24,6 +24,7 @@ from lander.telemetry import (
     FlightMode,
     LandedState,
     LandingTarget,
+    PositionAid,
     Setpoint,
     TargetFrame,
     Telemetry,
@@ -185,6 +186,13 @@ def landing_target_to_json(t: LandingTarget | None) -> dict[str, Any] | None:
             "velocity_frd_mps": list(t.velocity_aid.velocity_frd_mps),
             "sd_mps": t.velocity_aid.sd_mps,
         },
+        "position_aid": None
+        if t.position_aid is None
+        else {
+            "time_s": t.position_aid.time_s,
+            "position_ned_m": list(t.position_aid.position_ned_m),
+            "sd_m": t.position_aid.sd_m,
+        },
     }
 
 
@@ -197,6 +205,11 @@ def landing_target_from_json(d: dict[str, Any] | None) -> LandingTarget | None:
     if a is not None:
         v = a["velocity_frd_mps"]
         aid = VelocityAid(_num(a["time_s"]), (_num(v[0]), _num(v[1]), _num(v[2])), _num(a["sd_mps"]))
+    pa = d.get("position_aid")  # nor this
+    position = None
+    if pa is not None:
+        x = pa["position_ned_m"]
+        position = PositionAid(_num(pa["time_s"]), (_num(x[0]), _num(x[1]), _num(x[2])), _num(pa["sd_m"]))
     return LandingTarget(
         _num(d["time_s"]),
         (_num(p[0]), _num(p[1]), _num(p[2])),
@@ -207,6 +220,7 @@ def landing_target_from_json(d: dict[str, Any] | None) -> LandingTarget | None:
         _num(d["size_rad"]),
         None if d.get("frame") is None else TargetFrame(d["frame"]),
         aid,
+        position,
     )
 
 

@@ -266,6 +266,16 @@ _LANDING_TARGET = _obj(
             },
             nullable=True,
         ),
+        "position_aid": _obj(
+            "and in the same ODOMETRY: the vehicle's position over the standing pad from the fix, in "
+            "the frame pinned at the first aid (controller.delegate.position_aid)",
+            {
+                "time_s": _num("the fix's capture, s"),
+                "position_ned_m": _vec(3, "position, NED, m"),
+                "sd_m": _num("horizontal standard deviation sent, m"),
+            },
+            nullable=True,
+        ),
     },
     nullable=True,
 )
@@ -414,6 +424,11 @@ LANDER: dict[str, Schema] = {
             "transition": {**_obj("the transition this tick", _TRANSITION_PROPS), "type": ["object", "null"]},
             "sent": _SETPOINT,
             "landing_target": _LANDING_TARGET,
+            "pad_reference": {
+                "type": "boolean",
+                "description": "delegate mode: the autopilot navigates on the pad, its GNSS position "
+                "off (absent from older logs: false)",
+            },
         },
     ),
 }

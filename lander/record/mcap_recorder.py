@@ -571,6 +571,7 @@ class McapRecorder:
                 "transition": transition_to_json(output.transition),
                 "sent": setpoint_to_json(sent),
                 "landing_target": landing_target_to_json(output.landing_target),
+                "pad_reference": output.pad_reference,
             },
         )
         self.ticks_written += 1

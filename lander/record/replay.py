@@ -125,6 +125,12 @@ def _target_diff(a: Any, b: Any) -> float:
     if aid_a is not None and aid_b is not None:  # m/s, on the same footing: a divergence is any
         speeds = zip(aid_a.velocity_frd_mps, aid_b.velocity_frd_mps, strict=True)
         diff = max(diff, *(abs(x - y) for x, y in speeds))
+    pos_a, pos_b = a.position_aid, b.position_aid
+    if (pos_a is None) != (pos_b is None):
+        return math.inf
+    if pos_a is not None and pos_b is not None:
+        places = zip(pos_a.position_ned_m, pos_b.position_ned_m, strict=True)
+        diff = max(diff, *(abs(x - y) for x, y in places))
     return diff
 
 
@@ -167,7 +173,11 @@ def replay(log: FlightLog, mission: MissionConfig | None = None, source: str = "
             and recorded_tr is not None
             and (tr.target.value != recorded_tr["to"] or tr.event.value != recorded_tr["event"])
         )
-        phase_differs = out.phase.value != tick["phase"] or out.command.value != tick["command"]
+        phase_differs = (
+            out.phase.value != tick["phase"]
+            or out.command.value != tick["command"]
+            or out.pad_reference != bool(tick.get("pad_reference", False))
+        )
         decisions += transition_differs or phase_differs
         if diff > 0.0 or transition_differs or phase_differs:
             diverged += 1

@@ -109,12 +109,19 @@ PX4_PARAMS = {
     "PLD_MAX_SRCH": "precland_max_searches",
 }
 # PX4 parameters it reports and takes but does not model, at PX4's defaults
-# (EKF2_EV_CTRL, EKF2_EV_DELAY: which external vision EKF2 fuses, and how old it is, ms)
+# (EKF2_EV_CTRL, EKF2_EV_DELAY, EKF2_EVP_NOISE: which external vision EKF2 fuses, how old it is
+# (ms) and its least position noise (m); EKF2_GPS_CTRL: which GNSS parts it fuses, bit 0 the
+# position; EKF2_TAU_*: how tightly its output follows its delayed state, s)
 UNMODELLED_PX4_PARAMS = {
     "PLD_FAPPR_ALT": 0.1,
     "MPC_JERK_AUTO": 4.0,
+    "MPC_LAND_CRWL": 0.3,
     "EKF2_EV_CTRL": 0.0,
     "EKF2_EV_DELAY": 0.0,
+    "EKF2_EVP_NOISE": 0.1,
+    "EKF2_GPS_CTRL": 7.0,
+    "EKF2_TAU_VEL": 0.25,
+    "EKF2_TAU_POS": 0.25,
 }
 
 

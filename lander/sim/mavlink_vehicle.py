@@ -111,9 +111,12 @@ class WireStats:
     setpoint_times_s: list[float] = field(default_factory=list)
     mode_requests: list[tuple[float, str, str]] = field(default_factory=list)  # (time, mode, result)
     landing_targets: list[tuple[float, int, int]] = field(default_factory=list)  # (time, frame, valid)
-    # ODOMETRY received (delegate mode's velocity aid): (time, velocity frame, vx, vy, vz); the
-    # fake's estimator does not fuse them (PX4's EKF2 does: docs/delegate.md)
-    odometry: list[tuple[float, int, float, float, float]] = field(default_factory=list)
+    # ODOMETRY received (delegate mode's vision aids): (time, velocity frame, vx, vy, vz, pose
+    # frame, x, y, z, x's variance); the fake's estimator does not fuse them (PX4's EKF2 does:
+    # docs/delegate.md)
+    odometry: list[tuple[float, int, float, float, float, int, float, float, float, float]] = field(
+        default_factory=list
+    )
     # every PARAM_SET: (time, name, value, whether it was taken)
     param_sets: list[tuple[float, str, float, bool]] = field(default_factory=list)
 
@@ -220,7 +223,18 @@ class FakeVehicle(asyncio.DatagramProtocol):
                 self._landing_target(msg)
             elif kind == "ODOMETRY":
                 self.stats.odometry.append(
-                    (self.px4.time_s, int(msg.child_frame_id), float(msg.vx), float(msg.vy), float(msg.vz))
+                    (
+                        self.px4.time_s,
+                        int(msg.child_frame_id),
+                        float(msg.vx),
+                        float(msg.vy),
+                        float(msg.vz),
+                        int(msg.frame_id),
+                        float(msg.x),
+                        float(msg.y),
+                        float(msg.z),
+                        float(msg.pose_covariance[0]),
+                    )
                 )
             elif kind == "TIMESYNC" and msg.tc1 == 0:
                 self._mav.timesync_send(int(self.px4.time_s * 1e9), msg.ts1)

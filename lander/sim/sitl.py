@@ -300,16 +300,21 @@ def fly(
     import yaml
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    autopilot = SitlAutopilot(install, out_dir / "sitl", params=params)
+    base = yaml.safe_load(mission_path.read_text())
+    pad = base.get("pad")
+    if isinstance(pad, str) and not Path(pad).is_absolute():
+        base["pad"] = str((mission_path.parent / pad).resolve())
+    wanted = merge_dotted(base, dict(overrides or {}))
+    # the mission's own boot parameters (sim.sitl_boot_params), under the caller's
+    sim_section = wanted.get("sim")
+    asked = sim_section.get("sitl_boot_params") if isinstance(sim_section, dict) else None
+    boot = {str(k): float(v) for k, v in asked.items()} if isinstance(asked, dict) else {}
+    autopilot = SitlAutopilot(install, out_dir / "sitl", params={**boot, **(params or {})} or None)
     autopilot.start()
     try:
         if before is not None:
             before(autopilot)
-        base = yaml.safe_load(mission_path.read_text())
-        pad = base.get("pad")
-        if isinstance(pad, str) and not Path(pad).is_absolute():
-            base["pad"] = str((mission_path.parent / pad).resolve())
-        mission = merge_dotted(base, {**(overrides or {}), "connection.url": autopilot.url})
+        mission = merge_dotted(wanted, {"connection.url": autopilot.url})
         mission_file = out_dir / "mission.yaml"
         mission_file.write_text(yaml.safe_dump(mission, sort_keys=False))
         argv = [sys.executable, "-m", "lander", "fly", "--config", str(mission_file)]

@@ -108,12 +108,23 @@ class Vehicle(Protocol):
         """Send one LANDING_TARGET; False (and nothing sent) once a pilot has taken over."""
         ...
 
+    async def stop_gnss_position(self) -> dict[str, float]:
+        """Turn the estimator's GNSS position fusion off, to navigate on the position aid; what the
+        parameters it changed were (set them back with :meth:`set_params`).  A VehicleError where
+        it is not offered."""
+        ...
+
     @property
     def landing_targets_sent(self) -> int: ...
 
     @property
     def velocity_aid_age_s(self) -> tuple[int, float | None]:
         """Velocity aids sent beside the targets, and how old they were when sent (median, s)."""
+        ...
+
+    @property
+    def position_aid_age_s(self) -> tuple[int, float | None]:
+        """Position aids sent beside the targets, and how old they were when sent (median, s)."""
         ...
 
     def telemetry(self) -> Telemetry | None:

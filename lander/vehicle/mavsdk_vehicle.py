@@ -37,6 +37,7 @@ from lander.telemetry import (
     FlightMode,
     LandedState,
     LandingTarget,
+    PositionAid,
     Setpoint,
     TargetFrame,
     Telemetry,
@@ -73,6 +74,7 @@ _LANDED: dict[Any, LandedState] = {
     MavLandedState.LANDING: LandedState.LANDING,
 }
 _COMMAND_TIMEOUT_S = 10.0
+_UNFUSED_SD = 100.0  # a vision aid's part not sent: zero, with a variance no estimator fuses
 
 
 _mavsdk_log = structlog.get_logger("mavsdk")
@@ -145,6 +147,7 @@ class MavsdkVehicle:
         self._force_declined = False  # a forced disarm declined after it (said once)
         self.landing_targets_sent = 0
         self._velocity_aid_ages_s: list[float] = []  # each ODOMETRY's age when sent (velocity_aid)
+        self._position_aid_ages_s: list[float] = []  # and of those with a position (position_aid)
         self._expected_modes: set[FlightMode] = set()
         self._released = False
         self.setpoints_sent = 0
@@ -608,6 +611,23 @@ class MavsdkVehicle:
                 raise ParamsNotSet(f"{name} was set to {value:g} but reads {now}", previous)
         return previous
 
+    async def stop_gnss_position(self) -> dict[str, float]:
+        """Clear bit 0 of the profile's GNSS control parameter (PX4: EKF2_GPS_CTRL); what it was."""
+        assert self._system is not None
+        name = self.profile.gnss_position_param
+        if name is None:
+            raise VehicleError(
+                VehicleFailure.NOT_READY,
+                f"{self.profile.name}: navigating on the pad (GNSS position off) is not offered",
+            )
+        value = await self._param(ParamAsync(self._system), name)
+        if value is None:
+            raise ParamsNotSet(f"{name} is not a parameter of this autopilot", {})
+        bits = int(round(value))
+        if not bits & 1:
+            return {}
+        return await self.set_params({name: float(bits & ~1)})
+
     async def start_precision_landing(self) -> None:
         """Hand the landing to the autopilot's precision landing: PX4's AUTO_PRECLAND (a custom
         mode, MAV_CMD_DO_SET_MODE), ArduPilot's LAND (precision landing runs inside it)."""
@@ -655,43 +675,61 @@ class MavsdkVehicle:
             fields.update(x=xyz[0], y=xyz[1], z=xyz[2], position_valid=1)
         if not await self._send_direct("LANDING_TARGET", fields):
             return False
-        if target.velocity_aid is not None:
-            await self._send_velocity_aid(target.velocity_aid)
+        if target.velocity_aid is not None or target.position_aid is not None:
+            await self._send_vision_aid(target.velocity_aid, target.position_aid)
         self.landing_targets_sent += 1
         return True
 
-    async def _send_velocity_aid(self, aid: VelocityAid) -> None:
-        """ODOMETRY with only a velocity, body FRD: what PX4 v1.17's EKF2 fuses as external vision
-        velocity (EKF2_EV_CTRL bit 2); no position or attitude, which it must not take from us."""
-        sd = aid.sd_mps
+    async def _send_vision_aid(self, aid: VelocityAid | None, position: PositionAid | None) -> None:
+        """One ODOMETRY: a velocity, body FRD, that PX4 v1.17's EKF2 fuses as external vision
+        velocity (EKF2_EV_CTRL 4), and a position, LOCAL_NED, that it fuses as external vision
+        position (EKF2_EV_CTRL 1); no attitude, which it must not take from us.  A part not sent is zero
+        with a variance no estimator would fuse."""
+        sd = aid.sd_mps if aid is not None else _UNFUSED_SD
         covariance = [0.0] * 21  # the 6x6 upper-right triangle, row-major: vx, vy, vz at 0, 6, 11
         covariance[0], covariance[6], covariance[11] = sd * sd, sd * sd, (3.0 * sd) ** 2
+        pose = [0.0] * 21  # x, y, z at 0, 6, 11; roll, pitch, yaw at 15, 18, 20
+        p_sd = position.sd_m if position is not None else _UNFUSED_SD
+        pose[0], pose[6], pose[11] = p_sd * p_sd, p_sd * p_sd, _UNFUSED_SD**2
+        pose[15], pose[18], pose[20] = _UNFUSED_SD**2, _UNFUSED_SD**2, _UNFUSED_SD**2
+        xyz = position.position_ned_m if position is not None else (0.0, 0.0, 0.0)
+        velocity = aid.velocity_frd_mps if aid is not None else (0.0, 0.0, 0.0)
+        time_s = position.time_s if position is not None else aid.time_s if aid is not None else 0.0
         fields: dict[str, Any] = {
-            "time_usec": int(aid.time_s * 1e6),  # lander's clock, mapped by TIMESYNC like the target
-            "frame_id": 1,  # MAV_FRAME_LOCAL_NED (the pose's; none is fused without EKF2_EV_CTRL bit 0)
+            "time_usec": int(time_s * 1e6),  # lander's clock, mapped by TIMESYNC like the target
+            "frame_id": 1,  # MAV_FRAME_LOCAL_NED: the pose's (fused only with EKF2_EV_CTRL bit 0)
             "child_frame_id": 12,  # MAV_FRAME_BODY_FRD: the velocity's
-            "x": 0.0,
-            "y": 0.0,
-            "z": 0.0,
+            "x": xyz[0],
+            "y": xyz[1],
+            "z": xyz[2],
             "q": [1.0, 0.0, 0.0, 0.0],
-            "vx": aid.velocity_frd_mps[0],
-            "vy": aid.velocity_frd_mps[1],
-            "vz": aid.velocity_frd_mps[2],
+            "vx": velocity[0],
+            "vy": velocity[1],
+            "vz": velocity[2],
             "rollspeed": 0.0,
             "pitchspeed": 0.0,
             "yawspeed": 0.0,
-            "pose_covariance": [0.0] * 21,
+            "pose_covariance": pose,
             "velocity_covariance": covariance,
             "reset_counter": 0,
             "estimator_type": 2,  # MAV_ESTIMATOR_TYPE_VISION
             "quality": 100,
         }
         if await self._send_direct("ODOMETRY", fields):
-            self._velocity_aid_ages_s.append(self._clock.now_s() - aid.time_s)
+            now_s = self._clock.now_s()
+            if aid is not None:
+                self._velocity_aid_ages_s.append(now_s - aid.time_s)
+            if position is not None:
+                self._position_aid_ages_s.append(now_s - position.time_s)
 
     @property
     def velocity_aid_age_s(self) -> tuple[int, float | None]:
         ages = self._velocity_aid_ages_s
+        return len(ages), (statistics.median(ages) if ages else None)
+
+    @property
+    def position_aid_age_s(self) -> tuple[int, float | None]:
+        ages = self._position_aid_ages_s
         return len(ages), (statistics.median(ages) if ages else None)
 
     async def _send_direct(self, name: str, fields: dict[str, Any]) -> bool:

@@ -93,6 +93,9 @@ class AutopilotProfile:
     # precision landing hovers (a timed-out target 0.2 m over the ground, measured on SITL), where
     # a forced disarm would drop the vehicle
     force_disarm_when_delegating: bool = True
+    # the estimator parameter whose bit 0 fuses GNSS position (controller.delegate.pad_reference_after_s
+    # clears it, so the estimator navigates on the camera's position aid); None: not offered
+    gnss_position_param: str | None = None
 
 
 PX4 = AutopilotProfile(
@@ -124,6 +127,10 @@ PX4 = AutopilotProfile(
     ),
     target_gain_param="MPC_XY_TRAJ_P",
     force_disarm_when_delegating=False,
+    # EKF2_GPS_CTRL: 1 position, 2 height, 4 velocity, 8 dual-antenna heading.  Cleared of 1 in
+    # flight, v1.17's EKF2 stops GNSS position fusion and, with external vision position fused,
+    # takes that as its reference (its frame continuous: the offset it had fitted stays)
+    gnss_position_param="EKF2_GPS_CTRL",
 )
 
 # MAVSDK reports ArduCopter's GUIDED as offboard, BRAKE and LOITER as OTHER.
