@@ -117,6 +117,12 @@ def main() -> int:
     ap.add_argument("--flights", type=int, default=8, help="flights per variant (default 8)")
     ap.add_argument("--out", type=Path, default=ROOT / "runs/px4-delegate-ab")
     ap.add_argument("--table", action="store_true", help="print the table of what is there, fly nothing")
+    ap.add_argument(
+        "--mission",
+        type=Path,
+        default=MISSION,
+        help="the mission the variants change (default px4-sitl-virtual-camera, with the stationary pad)",
+    )
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     store = args.out / "flights.jsonl"
@@ -157,7 +163,7 @@ def main() -> int:
             try:
                 summary = fly(
                     install,
-                    MISSION,
+                    args.mission,
                     out_dir,
                     {**BASE, **mission},
                     during=start_estimator if lte else None,

@@ -225,6 +225,22 @@ def test_px4_precision_landing_takes_lander_targets_and_lands(px4: SitlInstall, 
     assert float(summary["touchdown_error_m"]) <= 0.5, why
 
 
+def test_px4_precision_landing_navigating_on_the_pad_lands_within_a_tenth_of_a_metre(
+    px4: SitlInstall, tmp_path: Path
+) -> None:
+    """`px4-sitl-delegate-parked`: the camera's position given to EKF2 and its GNSS position off
+    for the descent (booted with the mission's sim.sitl_boot_params).  0.013-0.092 m over 20
+    flights of the recipe and 0.019-0.095 m over 30 of the mission (docs/results.md); EKF2_GPS_CTRL
+    is set back when the flight ends."""
+    summary = fly(px4, MISSIONS / "px4-sitl-delegate-parked.yaml", tmp_path)
+    why = _delegated(summary, tmp_path)
+    _landed_on_the_pad(summary, tmp_path, bound_m=0.15)
+    assert summary["position_aids_sent"] > 100, why
+    assert summary["pad_reference_switches"] == [[True, True], [False, True]], why  # off, then back
+    log = (tmp_path / "lander.log").read_text(errors="replace")
+    assert "GNSS position fusion back on" in log and '"EKF2_GPS_CTRL": 7.0' in log, why
+
+
 def test_px4_irlock_path_lands_on_angles_once_its_estimator_runs(px4: SitlInstall, tmp_path: Path) -> None:
     """`frame: angles` reaches PX4's precision landing through `landing_target_estimator`, which
     the build has and SIH's airframe does not start; started after boot, the angles are taken."""
