@@ -694,6 +694,8 @@ class MavsdkVehicle:
         pose[15], pose[18], pose[20] = _UNFUSED_SD**2, _UNFUSED_SD**2, _UNFUSED_SD**2
         xyz = position.position_ned_m if position is not None else (0.0, 0.0, 0.0)
         velocity = aid.velocity_frd_mps if aid is not None else (0.0, 0.0, 0.0)
+        # one message, one time: the position's fix when both go (PX4 stamps it on arrival anyway,
+        # and EKF2_EV_DELAY is one figure for both)
         time_s = position.time_s if position is not None else aid.time_s if aid is not None else 0.0
         fields: dict[str, Any] = {
             "time_usec": int(time_s * 1e6),  # lander's clock, mapped by TIMESYNC like the target
