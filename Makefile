@@ -42,8 +42,9 @@ sitl-test: $(STAMP)
 sitl-table: $(STAMP)
 	$(BIN)/python bench/sitl_table.py --flights 10
 
-# Offboard against delegate mode on both SITLs (docs/delegate.md): 10 flights of each of 20
-# configurations, fresh boot each, real time (about 6 hours; resumable, FLIGHTS=3 for a first look).
+# Offboard against delegate mode on both SITLs (docs/delegate.md): 10 flights of each of 21
+# configurations (PX4's pad at rest a third way, navigating on the pad), fresh boot each, real
+# time (about 6 hours; resumable, FLIGHTS=3 for a first look).
 FLIGHTS ?= 10
 head-to-head: $(STAMP)
 	$(BIN)/python bench/head_to_head.py --flights $(FLIGHTS)

@@ -8,7 +8,8 @@ Every flight is a whole `lander fly` against a fresh boot (``lander.sim.sitl.fly
 virtual robot, camera, perception and estimator; only ``controller.mode`` differs.  Flights are
 flown round-robin (flight 0 of every configuration, then flight 1, ...), so a run stopped early
 leaves a balanced table, and a re-run skips what OUT/flights.jsonl already holds.  Real time:
-about 1.5-2 minutes a flight with the boot, so 10 flights of 20 configurations take about 6 hours
+about 1.5-2 minutes a flight with the boot, so 10 flights of 21 configurations (PX4's pad at rest
+flown a third way, ``delegate, on the pad``: px4-sitl-delegate-parked) take about 6 hours
 (two runs with --only px4 and --only ardupilot side by side take about half that).
 """
 
@@ -28,6 +29,9 @@ MISSIONS = {
     "px4": ROOT / "missions/px4-sitl-virtual-camera.yaml",
     "ardupilot": ROOT / "missions/ardupilot-sitl-virtual-camera.yaml",
 }
+# PX4's delegate mode on the pad at rest is flown a second way, navigating on the pad (a mission
+# for a parked robot: docs/delegate.md); its own mode in the table
+ON_THE_PAD = ("px4", "stationary", "delegate, on the pad", ROOT / "missions/px4-sitl-delegate-parked.yaml")
 # ArduPilot's precision landing is configured at boot (AC_PrecLand picks its backend then)
 BOOT_PARAMS: dict[str, dict[str, float]] = {"px4": {}, "ardupilot": {"PLND_ENABLED": 1, "PLND_TYPE": 1}}
 SCENARIOS: list[tuple[str, dict[str, object]]] = [
@@ -47,7 +51,7 @@ Config = tuple[str, str, str, dict[str, object]]  # autopilot, scenario, mode, m
 
 
 def _configs(only: str, scenario: str, modes: tuple[str, ...]) -> list[Config]:
-    return [
+    configs = [
         (autopilot, name, mode, overrides)
         for autopilot in MISSIONS
         if not only or autopilot == only
@@ -55,6 +59,10 @@ def _configs(only: str, scenario: str, modes: tuple[str, ...]) -> list[Config]:
         if scenario in name
         for mode in modes
     ]
+    autopilot, name, mode, _ = ON_THE_PAD
+    if (not only or only == autopilot) and scenario in name and "delegate" in modes:
+        configs.append((autopilot, name, mode, dict(SCENARIOS[0][1])))
+    return configs
 
 
 def _order(label: tuple[str, str, str]) -> tuple[int, int, str]:
@@ -116,8 +124,11 @@ def main() -> int:
     variant = "" if args.plnd_options is None else f", PLND_OPTIONS {args.plnd_options}"
     have = {(d["autopilot"], d["scenario"], d["mode"], d["flight"]) for d in done}
     for i in range(0 if args.table else args.flights):
-        for autopilot, name, base_mode, overrides in configs:
-            mode = base_mode + (variant if base_mode == "delegate" else "")
+        for autopilot, name, config_mode, overrides in configs:
+            on_the_pad = (autopilot, name, config_mode) == ON_THE_PAD[:3]
+            base_mode = "delegate" if on_the_pad else config_mode
+            mode = config_mode if on_the_pad else base_mode + (variant if base_mode == "delegate" else "")
+            mission_path = ON_THE_PAD[3] if on_the_pad else MISSIONS[autopilot]
             if (autopilot, name, mode, i) in have:
                 continue
             try:
@@ -134,7 +145,7 @@ def main() -> int:
                 params["PLND_OPTIONS"] = args.plnd_options
             summary = fly(
                 install,
-                MISSIONS[autopilot],
+                mission_path,
                 out_dir,
                 {**COMMON, **overrides, "controller.mode": base_mode},
                 params=params,
