@@ -55,7 +55,7 @@ sim:
   vehicle: external
   # read only at boot: EKF2's fusion horizon down from 200 ms to 70 (SIH's sensors have no delay,
   # and no airspeed sensor: its 100 ms would hold the horizon there), so its output predicts
-  # 70 ms ahead on SIH's noisy IMU instead of 150
+  # 48 ms ahead on SIH's noisy IMU instead of 152 (measured in the ulogs)
   sitl_boot_params:
     EKF2_DELAY_MAX: 70
     EKF2_ASP_DELAY: 0
