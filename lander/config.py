@@ -1348,22 +1348,14 @@ class MissionConfig(_Model):
                 f"fsm.guards.contact_push_min_mps ({push}): contact is recognised only while pushed down "
                 "that hard"
             )
-        if (
-            self.controller.delegate.velocity_aid == "standing"
-            and MotionModel.STATIONARY not in self.estimator.models
-        ):
-            raise ValueError(
-                "controller.delegate.velocity_aid is standing, but estimator.models has no stationary "
-                "model to judge the pad standing: add stationary to it, or use always for a pad that "
-                "never moves"
-            )
         d = self.controller.delegate
-        if d.position_aid == "standing" and MotionModel.STATIONARY not in self.estimator.models:
-            raise ValueError(
-                "controller.delegate.position_aid is standing, but estimator.models has no stationary "
-                "model to judge the pad standing: add stationary to it, or use always for a pad that "
-                "never moves"
-            )
+        for aid, mode in (("velocity_aid", d.velocity_aid), ("position_aid", d.position_aid)):
+            if mode == "standing" and MotionModel.STATIONARY not in self.estimator.models:
+                raise ValueError(
+                    f"controller.delegate.{aid} is standing, but estimator.models has no stationary "
+                    "model to judge the pad standing: add stationary to it, or use always for a pad "
+                    "that never moves"
+                )
         if d.pad_reference_after_s is not None and d.position_aid == "off":
             raise ValueError(
                 "controller.delegate.pad_reference_after_s needs controller.delegate.position_aid: "

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import asyncio
 import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -291,27 +292,38 @@ def test_link_loss_while_delegated_is_a_lost_link(tmp_path: Path) -> None:
     assert "the autopilot's own failsafe has the vehicle" in "\n".join(summary.lines())
 
 
-def test_a_pilot_taking_over_a_delegated_landing_over_mavlink_ends_every_message() -> None:
-    mission = _short(_delegate())
+def _fly_taking_over(
+    mission: MissionConfig, ready: Callable[[Any], bool], after_s: float = 0.0
+) -> tuple[FlightSummary, Any]:
+    """A flight over MAVLink in which the pilot takes over ``after_s`` once ``ready(flight)``."""
 
     async def go() -> tuple[FlightSummary, Any]:
         flight = build_flight(mission)
 
-        async def take_over_when_delegated() -> None:
-            while flight.pipeline is None or flight.pipeline.fsm.phase is not Phase.DELEGATED:  # noqa: ASYNC110
-                await asyncio.sleep(0.02)  # polled: the phase is the pipeline's, no event tells it
-            await asyncio.sleep(0.5)  # a few targets first
+        async def take_over() -> None:
+            while not ready(flight):  # noqa: ASYNC110
+                await asyncio.sleep(0.02)  # polled: the state is the flight's, no event tells it
+            await asyncio.sleep(after_s)
             assert isinstance(flight.sim, BuiltInAutopilot)
             with flight.sim.fake.lock:
                 flight.sim.fake.px4.inject_pilot_takeover()
 
-        pilot = asyncio.create_task(take_over_when_delegated())
+        pilot = asyncio.create_task(take_over())
         try:
             return await asyncio.wait_for(flight.run(), 150.0), flight
         finally:
             pilot.cancel()
 
-    summary, flight = asyncio.run(go())
+    return asyncio.run(go())
+
+
+def test_a_pilot_taking_over_a_delegated_landing_over_mavlink_ends_every_message() -> None:
+    mission = _short(_delegate())
+    summary, flight = _fly_taking_over(
+        mission,
+        lambda f: f.pipeline is not None and f.pipeline.fsm.phase is Phase.DELEGATED,
+        after_s=0.5,  # a few targets first
+    )
     assert summary.outcome == "released" and summary.exit_code == 5, summary.lines()
     fake = flight.sim.fake
     announced_s = next(t for t, mode in fake.stats.mode_announced if mode == "POSCTL")
@@ -457,7 +469,7 @@ def test_the_velocity_aid_is_the_vehicles_ground_velocity_in_body_axes_and_repla
     assert summary.velocity_aid_age_s is not None
     assert window_s / 2 < summary.velocity_aid_age_s < window_s / 2 + 0.15
     assert "EKF2_EV_DELAY" in "\n".join(summary.lines())
-    assert {frame for _, frame, *_ in odometry} == {12}  # MAV_FRAME_BODY_FRD, the one PX4 takes
+    assert {o.velocity_frame for o in odometry} == {12}  # MAV_FRAME_BODY_FRD, the one PX4 takes
     limit_m = mission.controller.delegate.velocity_aid_max_height_m
     for k in sent:  # from below the aid's height only, and never without a target beside it
         assert k["landing_target"]["offset_frd_m"][2] <= limit_m + 0.3
@@ -558,7 +570,7 @@ def test_the_position_aid_places_the_vehicle_over_the_pad_and_the_pad_becomes_th
     log = read_log(path)
     sent = [k for k in log.ticks if k.get("landing_target") and k["landing_target"]["position_aid"]]
     assert len(sent) > 10 and summary.position_aids_sent == len(sent)
-    positioned = [o for o in fake.stats.odometry if o[5] == 1]  # MAV_FRAME_LOCAL_NED, as PX4 takes it
+    positioned = [o for o in fake.stats.odometry if o.pose_frame == 1]  # MAV_FRAME_LOCAL_NED, as PX4 takes it
     assert len(positioned) == len(sent)
     d = mission.controller.delegate
     for k in sent:
@@ -568,7 +580,9 @@ def test_the_position_aid_places_the_vehicle_over_the_pad_and_the_pad_becomes_th
         assert aid["sd_m"] == pytest.approx(
             max(d.position_aid_min_sd_m, d.position_aid_sd_per_height * height_m), rel=0.3
         )
-    assert positioned[0][9] == pytest.approx(sent[0]["landing_target"]["position_aid"]["sd_m"] ** 2, rel=1e-4)
+    assert positioned[0].position_var_x == pytest.approx(
+        sent[0]["landing_target"]["position_aid"]["sd_m"] ** 2, rel=1e-4
+    )
     # against the truth: the aid less the vehicle's true place over the pad is the frame's pin
     truth_at = {m[0]: m[2]["pose"]["position"] for m in log.messages["/truth/uav"]}
     pad_at = {m[0]: m[2]["pose"]["position"] for m in log.messages["/truth/ugv"]}
@@ -586,7 +600,7 @@ def test_the_position_aid_places_the_vehicle_over_the_pad_and_the_pad_becomes_th
     asked_s = next(t for t, mode, result in fake.stats.mode_requests if mode == "PRECLAND")
     sets = _gnss_sets(fake)
     assert [v for _, v in sets] == [6.0, 7.0], fake.stats.param_sets
-    first_aid_s = min(o[0] for o in positioned)
+    first_aid_s = min(o.time_s for o in positioned)
     assert sets[0][0] >= max(asked_s, first_aid_s) + 0.5 - 0.1
     assert fake.px4.params()["EKF2_GPS_CTRL"] == 7.0
     assert summary.pad_reference_switches == [(True, True), (False, True)]  # back on once disarmed
@@ -599,24 +613,7 @@ def test_the_position_aid_places_the_vehicle_over_the_pad_and_the_pad_becomes_th
 
 def test_a_pilot_taking_over_while_the_pad_is_the_reference_gets_gnss_back() -> None:
     mission = _short(_with_position_aid(_delegate(), after_s=0.3))
-
-    async def go() -> tuple[FlightSummary, Any]:
-        flight = build_flight(mission)
-
-        async def take_over_on_the_pad() -> None:
-            while not flight.pad_reference.restore:  # noqa: ASYNC110
-                await asyncio.sleep(0.02)  # polled: nothing announces the switch
-            assert isinstance(flight.sim, BuiltInAutopilot)
-            with flight.sim.fake.lock:
-                flight.sim.fake.px4.inject_pilot_takeover()
-
-        pilot = asyncio.create_task(take_over_on_the_pad())
-        try:
-            return await asyncio.wait_for(flight.run(), 150.0), flight
-        finally:
-            pilot.cancel()
-
-    summary, flight = asyncio.run(go())
+    summary, flight = _fly_taking_over(mission, lambda f: bool(f.pad_reference.restore))  # GNSS is off
     assert summary.outcome == "released", summary.lines()
     fake = flight.sim.fake
     sets = _gnss_sets(fake)

@@ -15,7 +15,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import structlog
 from pymavlink.dialects.v20 import common as mavlink
@@ -104,6 +104,15 @@ class _Sink:
             self.sent += 1
 
 
+class OdometryReceived(NamedTuple):
+    time_s: float  # the fake's sim time
+    velocity_frame: int  # child_frame_id
+    velocity: tuple[float, float, float]
+    pose_frame: int  # frame_id
+    position: tuple[float, float, float]
+    position_var_x: float  # pose_covariance[0]
+
+
 @dataclass
 class WireStats:
     received: dict[str, int] = field(default_factory=dict)
@@ -111,12 +120,9 @@ class WireStats:
     setpoint_times_s: list[float] = field(default_factory=list)
     mode_requests: list[tuple[float, str, str]] = field(default_factory=list)  # (time, mode, result)
     landing_targets: list[tuple[float, int, int]] = field(default_factory=list)  # (time, frame, valid)
-    # ODOMETRY received (delegate mode's vision aids): (time, velocity frame, vx, vy, vz, pose
-    # frame, x, y, z, x's variance); the fake's estimator does not fuse them (PX4's EKF2 does:
-    # docs/delegate.md)
-    odometry: list[tuple[float, int, float, float, float, int, float, float, float, float]] = field(
-        default_factory=list
-    )
+    # ODOMETRY received (delegate mode's vision aids); the fake's estimator does not fuse them
+    # (PX4's EKF2 does: docs/delegate.md)
+    odometry: list[OdometryReceived] = field(default_factory=list)
     # every PARAM_SET: (time, name, value, whether it was taken)
     param_sets: list[tuple[float, str, float, bool]] = field(default_factory=list)
 
@@ -223,16 +229,12 @@ class FakeVehicle(asyncio.DatagramProtocol):
                 self._landing_target(msg)
             elif kind == "ODOMETRY":
                 self.stats.odometry.append(
-                    (
+                    OdometryReceived(
                         self.px4.time_s,
                         int(msg.child_frame_id),
-                        float(msg.vx),
-                        float(msg.vy),
-                        float(msg.vz),
+                        (float(msg.vx), float(msg.vy), float(msg.vz)),
                         int(msg.frame_id),
-                        float(msg.x),
-                        float(msg.y),
-                        float(msg.z),
+                        (float(msg.x), float(msg.y), float(msg.z)),
                         float(msg.pose_covariance[0]),
                     )
                 )
