@@ -619,7 +619,8 @@ def test_a_pilot_taking_over_while_the_pad_is_the_reference_gets_gnss_back() -> 
     sets = _gnss_sets(fake)
     assert [v for _, v in sets] == [6.0, 7.0], fake.stats.param_sets
     announced_s = next(t for t, mode in fake.stats.mode_announced if mode == "POSCTL")
-    assert sets[1][0] > announced_s  # given back after the pilot took it, not left off
+    # given back once the pilot took it (in the same step of the fake, at the soonest), not left off
+    assert sets[1][0] >= announced_s
     assert summary.pad_reference_switches == [(True, True), (False, True)]
     targets_s = [t for t, _, _ in fake.stats.landing_targets]
     assert not [t for t in targets_s if t > announced_s + 1.0 / mission.camera.frame_rate_hz + 0.05]
